@@ -1,0 +1,3 @@
+fn main() {
+    println!("contact_time: not yet");
+}
