@@ -186,8 +186,7 @@ mod tests {
             (from_integral - DURATION_CONSTANT).abs() < 1e-14,
             "{from_integral}"
         );
-        let from_gamma =
-            0.8 * std::f64::consts::PI.sqrt() * libm::tgamma(0.4) / libm::tgamma(0.9);
+        let from_gamma = 0.8 * std::f64::consts::PI.sqrt() * libm::tgamma(0.4) / libm::tgamma(0.9);
         assert!((from_gamma - DURATION_CONSTANT).abs() < 1e-14);
     }
 

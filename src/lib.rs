@@ -14,10 +14,14 @@
 //! (ν, n*, T*, Π) are converted in [`units`] and named so.
 
 pub mod cli;
+pub mod derived;
 pub mod error;
 pub mod hertz;
+pub mod init;
 pub mod material;
 pub mod quadrature;
+pub mod scene;
+pub mod system;
 pub mod theory;
 pub mod units;
 

@@ -118,7 +118,10 @@ mod tests {
             let deg = 2 * n - 1;
             let integral = rule.integrate(0.0, 1.0, |x| x.powi(deg as i32));
             let exact = 1.0 / (deg as f64 + 1.0);
-            assert!((integral - exact).abs() < 1e-14, "n = {n}: {integral} vs {exact}");
+            assert!(
+                (integral - exact).abs() < 1e-14,
+                "n = {n}: {integral} vs {exact}"
+            );
         }
     }
 

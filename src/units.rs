@@ -21,19 +21,24 @@ use std::f64::consts::PI;
 use crate::hertz::ContactLaw;
 use crate::theory::hard_sphere;
 
+/// Volume of one sphere (4/3) π R³ [m³] for `radius` [m].
+pub fn particle_volume(radius: f64) -> f64 {
+    4.0 / 3.0 * PI * radius.powi(3)
+}
+
 /// m = (4/3) π R³ ρ_p [kg] for `radius` [m] and `density` [kg m⁻³].
 pub fn particle_mass(radius: f64, density: f64) -> f64 {
-    4.0 / 3.0 * PI * radius.powi(3) * density
+    particle_volume(radius) * density
 }
 
 /// ν = (4/3) π R³ n [–] for `number_density` [m⁻³].
 pub fn volume_fraction(number_density: f64, radius: f64) -> f64 {
-    4.0 / 3.0 * PI * radius.powi(3) * number_density
+    particle_volume(radius) * number_density
 }
 
 /// n = ν / ((4/3) π R³) [m⁻³].
 pub fn number_density(volume_fraction: f64, radius: f64) -> f64 {
-    volume_fraction / (4.0 / 3.0 * PI * radius.powi(3))
+    volume_fraction / particle_volume(radius)
 }
 
 /// n* = 8 n R³ [–] for `number_density` [m⁻³].
@@ -59,7 +64,11 @@ pub fn granular_temperature(velocities: &[nalgebra::Vector3<f64>]) -> f64 {
     }
     let n = velocities.len() as f64;
     let mean = velocities.iter().sum::<nalgebra::Vector3<f64>>() / n;
-    velocities.iter().map(|v| (v - mean).norm_squared()).sum::<f64>() / (3.0 * n)
+    velocities
+        .iter()
+        .map(|v| (v - mean).norm_squared())
+        .sum::<f64>()
+        / (3.0 * n)
 }
 
 /// Piston Mach number M_p0 = u_w / sqrt(5 T₀ / 3) [–] (Eq. 27); infinite for T₀ = 0.

@@ -1,0 +1,75 @@
+//! `softgran run SCENE`: validate, build the initial state, run an engine.
+
+use std::path::PathBuf;
+
+use crate::derived::Derived;
+use crate::error::InputError;
+use crate::scene::{Mode, Scene};
+
+/// Arguments of `softgran run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    scene: super::SceneArgs,
+    /// Engine mode, overriding `engine.mode`.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Output directory, overriding `output.dir`.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+/// Modes on the command line.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ModeArg {
+    Hybrid,
+    Dem,
+    Hard,
+}
+
+/// Modes this build can run.
+pub const AVAILABLE_MODES: &[Mode] = &[];
+
+/// Runs `softgran run`.
+pub fn run(args: RunArgs) -> crate::Result<()> {
+    let mut overrides = args.scene.overrides.clone();
+    if let Some(mode) = args.mode {
+        let name = match mode {
+            ModeArg::Hybrid => "hybrid",
+            ModeArg::Dem => "dem",
+            ModeArg::Hard => "hard",
+        };
+        overrides.push(format!("engine.mode=\"{name}\""));
+    }
+    if let Some(out) = &args.out {
+        overrides.push(format!(
+            "output.dir={}",
+            toml::Value::String(out.display().to_string())
+        ));
+    }
+    let scene = Scene::load(&args.scene.scene, &overrides)?;
+    let file = args.scene.scene.display().to_string();
+    let derived = Derived::new(&scene);
+    let system = crate::init::initial_state(&scene, &derived, &file)?;
+    // Engines plug in here as they land; until then every mode is refused
+    // with a clear message, after the whole input was validated.
+    {
+        let available: Vec<&str> = AVAILABLE_MODES.iter().map(|m| m.name()).collect();
+        return Err(InputError::new(
+            file,
+            "engine.mode",
+            format!(
+                "mode \"{}\" has not landed in this build yet (available: {}); the initial \
+                 state of {} particles was built and validated",
+                scene.engine.mode.name(),
+                if available.is_empty() {
+                    "none".to_string()
+                } else {
+                    available.join(", ")
+                },
+                system.len()
+            ),
+        )
+        .into());
+    }
+}
