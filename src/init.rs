@@ -93,8 +93,13 @@ pub fn place_random(
 ) -> Result<Vec<Vec3>, String> {
     let sigma = 2.0 * radius;
     let sigma2 = sigma * sigma;
+    // Cells at least 2R wide (so the 27 neighbours hold every possible
+    // overlap) and no more cells than about 2 per particle (so a very dilute
+    // box does not allocate an astronomically large grid).
+    let volume: f64 = boundaries.lengths.iter().product();
+    let min_width = sigma.max((volume / (2.0 * n as f64)).cbrt());
     let cells: [usize; 3] =
-        std::array::from_fn(|a| ((boundaries.lengths[a] / sigma).floor() as usize).max(1));
+        std::array::from_fn(|a| ((boundaries.lengths[a] / min_width).floor() as usize).max(1));
     let width: [f64; 3] = std::array::from_fn(|a| boundaries.lengths[a] / cells[a] as f64);
     let n_cells = cells[0] * cells[1] * cells[2];
     // Linked cell lists: head per cell, next per particle.
@@ -218,7 +223,7 @@ pub fn place_lattice(
         .map(|(a, b)| (spacing[a] * spacing[a] + spacing[b] * spacing[b]).sqrt())
         .fold(f64::INFINITY, f64::min);
     // On a walled axis with a single cell the only planes are the two walls' sides.
-    if !(nearest > sigma) {
+    if nearest.is_nan() || nearest <= sigma {
         return Err(format!(
             "an FCC lattice of {}x{}x{} cells does not fit: neighbouring sites would be \
              {:.4} diameters apart (< 1); use fewer particles, a lower volume fraction or \

@@ -7,7 +7,7 @@ use crate::hertz::{self, ContactLaw};
 
 /// Material of the (identical) particles, as the user gives it. SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Material {
     /// R [m], particle radius. Default 0.5e-3 (the paper's 1 mm spheres).
     pub radius: f64,

@@ -355,7 +355,11 @@ impl Scene {
                 } else {
                     key
                 };
-                InputError::new(file, key, e.into_inner().to_string().replace('\n', " "))
+                InputError::new(
+                    file,
+                    key,
+                    e.into_inner().to_string().replace('\n', " ").trim_end(),
+                )
             })?;
         scene.validate(file)?;
         Ok(scene)
@@ -490,15 +494,19 @@ impl Scene {
                 Boundary::Periodic => 3.0 * diameter,
                 Boundary::Walls => 2.0 * diameter,
             };
-            if !(len >= needed) {
+            if len.is_nan() || len < needed {
                 return err(
                     "box",
                     format!(
                         "the box is {len:.4e} m along {name}, less than the {needed:.4e} m \
-                         ({} diameters) a {:?} axis needs; use more particles, another \
+                         ({} diameters) a {} axis needs; use more particles, another \
                          aspect or larger lengths",
                         needed / diameter,
-                        d.boundary[axis]
+                        if d.boundary[axis] == Boundary::Periodic {
+                            "periodic"
+                        } else {
+                            "walled"
+                        }
                     ),
                 );
             }
@@ -518,9 +526,9 @@ impl Scene {
                 return err(
                     "piston.axis",
                     format!(
-                        "the piston moves along {:?}, which must have boundary \"walls\" \
+                        "the piston moves along {}, which must have boundary \"walls\" \
                          (box.boundary[{}])",
-                        p.axis,
+                        ["x", "y", "z"][p.axis.index()],
                         p.axis.index()
                     ),
                 );

@@ -53,23 +53,21 @@ pub fn run(args: RunArgs) -> crate::Result<()> {
     let system = crate::init::initial_state(&scene, &derived, &file)?;
     // Engines plug in here as they land; until then every mode is refused
     // with a clear message, after the whole input was validated.
-    {
-        let available: Vec<&str> = AVAILABLE_MODES.iter().map(|m| m.name()).collect();
-        return Err(InputError::new(
-            file,
-            "engine.mode",
-            format!(
-                "mode \"{}\" has not landed in this build yet (available: {}); the initial \
+    let available: Vec<&str> = AVAILABLE_MODES.iter().map(|m| m.name()).collect();
+    Err(InputError::new(
+        file,
+        "engine.mode",
+        format!(
+            "mode \"{}\" has not landed in this build yet (available: {}); the initial \
                  state of {} particles was built and validated",
-                scene.engine.mode.name(),
-                if available.is_empty() {
-                    "none".to_string()
-                } else {
-                    available.join(", ")
-                },
-                system.len()
-            ),
-        )
-        .into());
-    }
+            scene.engine.mode.name(),
+            if available.is_empty() {
+                "none".to_string()
+            } else {
+                available.join(", ")
+            },
+            system.len()
+        ),
+    )
+    .into())
 }
