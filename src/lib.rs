@@ -15,6 +15,7 @@
 
 pub mod cli;
 pub mod error;
+pub mod event;
 pub mod hertz;
 pub mod material;
 pub mod quadrature;
