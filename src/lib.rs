@@ -16,6 +16,7 @@
 pub mod cli;
 pub mod derived;
 pub mod error;
+pub mod event;
 pub mod hertz;
 pub mod init;
 pub mod material;
