@@ -15,6 +15,7 @@
 
 pub mod cli;
 pub mod derived;
+pub mod engine;
 pub mod error;
 pub mod event;
 pub mod hertz;

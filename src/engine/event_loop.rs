@@ -1,0 +1,886 @@
+//! The event-driven engine shared by `hard` and `hybrid` modes.
+//!
+//! State per particle (struct of arrays): position and velocity at the
+//! particle's own local time, the local time, and the cluster it belongs to
+//! (or none: a free particle). A free particle is touched only at its own
+//! events (lazy update). A cluster member is stored at its cluster's last
+//! kick: during a drift it moves on a straight line, so the same lazy
+//! formula `position + velocity · (t − time)` gives its position at any t
+//! inside the drift, and the exact straight-line predictions of
+//! `crate::event::predict` find its touches with anything else.
+//!
+//! Hard mode: every touch is an instantaneous elastic collision (or a wall
+//! reflection, 2 u_w − v off the piston). Hybrid mode (DESIGN.md §3): a touch
+//! opens a contact at exactly zero overlap; contacts and the particles they
+//! join form clusters advanced by kick-drift-kick sub-steps
+//! (`engine::cluster`). Choices the design leaves open are listed in
+//! `notes/hybrid.md`.
+//!
+//! Invariant that makes lazy invalidation complete: whenever a particle's
+//! trajectory changes (collision, kick, joining or leaving a cluster) its
+//! counter is bumped and it re-predicts against every neighbour; a free
+//! particle entering a cell predicts against the new layer of cells. A
+//! prediction against a cluster member is limited to that member's current
+//! drift, after which the member re-predicts.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::grid::Grid;
+use crate::Vec3;
+use crate::error::Error;
+use crate::event::predict::{self, Side};
+use crate::event::{Calendar, Event, EventKind, LazyHeap, ParticleId};
+use crate::material::MaterialConstants;
+use crate::system::{Boundaries, System};
+
+/// Marks a free particle in `member_of`, and an empty link.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// Most contacts one particle may hold at once [–] (identical spheres have
+/// a kissing number of 12; the rest is room for strong compression).
+pub const MAX_LINKS: usize = 16;
+
+/// Events processed between two re-basings of the clock, per particle [–].
+const REBASE_EVENTS_PER_PARTICLE: u64 = 64;
+
+/// Consecutive events at one instant after which the engine reports a
+/// round-off loop instead of spinning [–].
+const MAX_EVENTS_AT_ONE_INSTANT: u64 = 100_000;
+
+/// How contacts are treated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactModel {
+    /// Instantaneous elastic collisions (T* → 0).
+    Hard,
+    /// Resolved Hertz contacts, per-contact dt = t_c(v_n) / `substeps`.
+    Hybrid {
+        /// n_sub [–] ≥ 2.
+        substeps: u32,
+    },
+}
+
+/// Counters and timers of a run (written into `summary.json`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct EventStatistics {
+    /// Pair touches processed (collisions in hard mode, contact openings in hybrid).
+    pub pair_touches: u64,
+    /// Wall touches processed (fixed walls).
+    pub wall_touches: u64,
+    /// Piston touches processed.
+    pub piston_touches: u64,
+    /// Cell crossings processed.
+    pub cell_crossings: u64,
+    /// Cluster sub-steps taken.
+    pub substeps: u64,
+    /// Clusters created (new touches of free particles, and splits).
+    pub clusters_formed: u64,
+    /// Cluster merges (a touch between members of two clusters).
+    pub cluster_merges: u64,
+    /// Largest cluster seen [particles].
+    pub largest_cluster: u64,
+    /// Popped events whose re-check failed (receding pair, dissolved cluster).
+    pub rejected: u64,
+    /// Longest run of consecutive events at one instant.
+    pub longest_same_time_run: u64,
+    /// Clock re-basings.
+    pub rebases: u64,
+    /// Events predicted and stored.
+    pub predictions: u64,
+    /// Seconds spent in the event loop [s].
+    pub loop_seconds: f64,
+}
+
+impl EventStatistics {
+    /// All processed events.
+    pub fn events(&self) -> u64 {
+        self.pair_touches
+            + self.wall_touches
+            + self.piston_touches
+            + self.cell_crossings
+            + self.substeps
+    }
+}
+
+/// One finished contact (hybrid) or collision (hard, zero duration).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ContactRecord {
+    /// Touch time [s].
+    pub start: f64,
+    /// Separation time [s], the exact zero crossing inside the last drift.
+    pub end: f64,
+    /// Normal approach speed at the touch [m/s].
+    pub impact_speed: f64,
+    /// Largest overlap seen at a sub-step [m].
+    pub peak_overlap: f64,
+    /// Largest cluster the contact belonged to [particles].
+    pub largest_cluster: u32,
+    /// Whether the contact was with a wall or the piston.
+    pub wall: bool,
+}
+
+/// The other body of a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Partner {
+    Particle(u32),
+    /// Wall id 2·axis (lower, possibly the piston) or 2·axis + 1 (upper).
+    Wall(u8),
+}
+
+/// A resolved contact inside a cluster.
+#[derive(Debug, Clone)]
+pub(crate) struct Contact {
+    pub a: u32,
+    pub partner: Partner,
+    /// v_n at the touch [m/s].
+    pub impact_speed: f64,
+    /// t_c(v_n) / n_sub [s].
+    pub dt: f64,
+    /// Touch time (local clock) [s].
+    pub opened: f64,
+    /// Time of its last kick (local clock) [s].
+    pub last_kick: f64,
+    /// Force on `a` at the last kick [N].
+    pub kick_force: Vec3,
+    /// Virial r·F at the last kick [J].
+    pub kick_virial: f64,
+    /// Drift end planned at the last kick [s].
+    pub planned_end: f64,
+    pub peak_overlap: f64,
+    pub largest_cluster: u32,
+}
+
+/// A contact cluster: members, contacts, end of the current drift.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Cluster {
+    pub members: Vec<u32>,
+    pub contacts: Vec<Contact>,
+    /// End of the current drift = time of the next sub-step (local clock) [s].
+    pub next_step: f64,
+}
+
+/// The event-driven engine. `C` is the calendar design.
+pub struct EventEngine<C: Calendar = LazyHeap> {
+    pub(crate) constants: MaterialConstants,
+    pub(crate) boundaries: Boundaries,
+    pub(crate) model: ContactModel,
+    pub(crate) pos: Vec<Vec3>,
+    pub(crate) vel: Vec<Vec3>,
+    pub(crate) time: Vec<f64>,
+    pub(crate) member_of: Vec<u32>,
+    pub(crate) links: Vec<[u32; MAX_LINKS]>,
+    pub(crate) link_count: Vec<u8>,
+    pub(crate) grid: Grid,
+    pub(crate) calendar: C,
+    pub(crate) clusters: Vec<Option<Cluster>>,
+    pub(crate) free_slots: Vec<u32>,
+    /// Absolute time of local time zero [s].
+    origin: f64,
+    /// Local time of the event being processed [s].
+    pub(crate) now: f64,
+    /// 2R [m].
+    pub(crate) sigma: f64,
+    /// Lower-wall position of the piston axis at local time zero [m].
+    pub(crate) piston_origin: f64,
+    /// Largest distance a cluster member may drift in one sub-step [m]
+    /// (the grid's cells are this much wider than 2R).
+    pub(crate) drift_margin: f64,
+    pub(crate) stats: EventStatistics,
+    pub(crate) records: Vec<ContactRecord>,
+    /// Pair virial: Σ r·Δp (hard) or ∫ Σ r·F dt (hybrid) [J s].
+    pub(crate) virial: f64,
+    /// Momentum given to each wall, index 2·axis + (0 lower, 1 upper) [kg m/s].
+    pub(crate) wall_impulse: [f64; 6],
+    events_since_rebase: u64,
+    same_time_run: u64,
+    last_time: f64,
+    pub(crate) scratch: super::cluster::Scratch,
+}
+
+impl<C: Calendar> EventEngine<C> {
+    /// Builds the engine from a state with no overlaps, at `system.time`.
+    pub fn new(system: System, model: ContactModel) -> Result<Self, Error> {
+        let n = system.len();
+        if n > u32::MAX as usize - 1 {
+            return Err(Error::Internal(format!(
+                "{n} particles exceed the engine's u32 ids"
+            )));
+        }
+        let sigma = 2.0 * system.constants.radius;
+        let drift_margin = match model {
+            ContactModel::Hard => 0.0,
+            ContactModel::Hybrid { .. } => 0.05 * sigma,
+        };
+        let mut grid = Grid::new(&system.boundaries, n, sigma + 2.0 * drift_margin);
+        let mut pos = system.positions;
+        for (i, p) in pos.iter_mut().enumerate() {
+            system.boundaries.wrap(p);
+            let c = grid.coords_of(p);
+            let index = grid.index(c);
+            grid.insert(i as u32, index);
+        }
+        let piston_origin = system
+            .boundaries
+            .piston
+            .map_or(0.0, |p| p.speed * system.time);
+        let mut engine = Self {
+            constants: system.constants,
+            boundaries: system.boundaries,
+            model,
+            pos,
+            vel: system.velocities,
+            time: vec![0.0; n],
+            member_of: vec![NONE; n],
+            links: vec![[NONE; MAX_LINKS]; n],
+            link_count: vec![0; n],
+            grid,
+            calendar: C::with_particles(n),
+            clusters: Vec::new(),
+            free_slots: Vec::new(),
+            origin: system.time,
+            now: 0.0,
+            sigma,
+            piston_origin,
+            drift_margin,
+            stats: EventStatistics::default(),
+            records: Vec::new(),
+            virial: 0.0,
+            wall_impulse: [0.0; 6],
+            events_since_rebase: 0,
+            same_time_run: 0,
+            last_time: f64::NEG_INFINITY,
+            scratch: Default::default(),
+        };
+        for i in 0..n as u32 {
+            engine.predict_all(i, f64::INFINITY)?;
+        }
+        Ok(engine)
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Absolute simulated time of the last processed event [s].
+    pub fn time(&self) -> f64 {
+        self.origin + self.now
+    }
+
+    /// Counters and timers so far.
+    pub fn statistics(&self) -> &EventStatistics {
+        &self.stats
+    }
+
+    /// Stale events the calendar dropped so far.
+    pub fn stale_dropped(&self) -> u64 {
+        self.calendar.stale_dropped()
+    }
+
+    /// Pair virial so far: Σ r·Δp (hard) or ∫ Σ r·F dt (hybrid) [J s].
+    pub fn virial(&self) -> f64 {
+        self.virial
+    }
+
+    /// Momentum given to each wall so far [kg m/s], index 2·axis (lower) or
+    /// 2·axis + 1 (upper).
+    pub fn wall_impulse(&self) -> [f64; 6] {
+        self.wall_impulse
+    }
+
+    /// Takes the contact records finished since the last call.
+    pub fn take_records(&mut self) -> Vec<ContactRecord> {
+        std::mem::take(&mut self.records)
+    }
+
+    /// Number of clusters alive now.
+    pub fn live_clusters(&self) -> usize {
+        self.clusters.iter().filter(|c| c.is_some()).count()
+    }
+
+    /// Position of particle `i` at local time `t` on its current line [m].
+    #[inline]
+    pub(crate) fn position_at(&self, i: u32, t: f64) -> Vec3 {
+        let i = i as usize;
+        self.pos[i] + self.vel[i] * (t - self.time[i])
+    }
+
+    /// Lower-wall position of `axis` at local time `t` [m].
+    #[inline]
+    pub(crate) fn lower_wall(&self, axis: usize, t: f64) -> f64 {
+        match self.boundaries.piston {
+            Some(p) if p.axis == axis => self.piston_origin + p.speed * t,
+            _ => 0.0,
+        }
+    }
+
+    /// End of the drift in which particle `j`'s line is valid (∞ if free).
+    #[inline]
+    pub(crate) fn line_end(&self, j: u32) -> f64 {
+        let c = self.member_of[j as usize];
+        if c == NONE {
+            f64::INFINITY
+        } else {
+            self.clusters[c as usize]
+                .as_ref()
+                .map_or(f64::INFINITY, |k| k.next_step)
+        }
+    }
+
+    /// Whether `i` holds a contact with `other` (a particle id or a wall tag).
+    #[inline]
+    pub(crate) fn linked(&self, i: u32, other: u32) -> bool {
+        let i = i as usize;
+        self.links[i][..self.link_count[i] as usize].contains(&other)
+    }
+
+    /// Tag of a wall in the link lists.
+    #[inline]
+    pub(crate) fn wall_tag(wall: u8) -> u32 {
+        NONE - 1 - u32::from(wall)
+    }
+
+    pub(crate) fn add_link(&mut self, i: u32, other: u32) -> Result<(), Error> {
+        let k = self.link_count[i as usize] as usize;
+        if k >= MAX_LINKS {
+            return Err(Error::Internal(format!(
+                "particle {i} would hold more than {MAX_LINKS} contacts at t = {:.9e} s",
+                self.time()
+            )));
+        }
+        self.links[i as usize][k] = other;
+        self.link_count[i as usize] += 1;
+        Ok(())
+    }
+
+    pub(crate) fn remove_link(&mut self, i: u32, other: u32) {
+        let i = i as usize;
+        let k = self.link_count[i] as usize;
+        if let Some(p) = self.links[i][..k].iter().position(|&x| x == other) {
+            self.links[i][p] = self.links[i][k - 1];
+            self.links[i][k - 1] = NONE;
+            self.link_count[i] -= 1;
+        }
+    }
+
+    /// Moves particle `i` along its line to local time `t`, wrapping it on
+    /// periodic axes (its trajectory, hence its events, do not change).
+    #[inline]
+    pub(crate) fn advance(&mut self, i: u32, t: f64) {
+        let k = i as usize;
+        self.pos[k] += self.vel[k] * (t - self.time[k]);
+        self.time[k] = t;
+    }
+
+    /// Puts particle `i` into the cell of its position (wrapping it first).
+    pub(crate) fn rebin(&mut self, i: u32) {
+        let k = i as usize;
+        self.boundaries.wrap(&mut self.pos[k]);
+        let c = self.grid.coords_of(&self.pos[k]);
+        let index = self.grid.index(c);
+        self.grid.relocate(i, index);
+    }
+
+    /// Predicts every event of particle `i` (at local time `now`, state at
+    /// `now`) up to `limit` [s]: touches with all neighbours, walls and the
+    /// piston, and (free particles) the next cell crossing.
+    pub(crate) fn predict_all(&mut self, i: u32, limit: f64) -> Result<(), Error> {
+        let cell = self.grid.cell_of[i as usize];
+        let mut found = std::mem::take(&mut self.scratch.neighbours);
+        found.clear();
+        self.grid.for_each_neighbour_cell(cell, |c| {
+            self.grid.for_each_in_cell(c, |j| found.push(j));
+        });
+        for &j in &found {
+            if j != i {
+                self.predict_pair(i, j, limit)?;
+            }
+        }
+        self.scratch.neighbours = found;
+        self.predict_walls(i, limit)?;
+        if self.member_of[i as usize] == NONE {
+            self.predict_cell_exit(i)?;
+        }
+        Ok(())
+    }
+
+    /// Pair touch of `i` (state at `now`) with `j`, owned by `i`.
+    #[inline]
+    pub(crate) fn predict_pair(&mut self, i: u32, j: u32, limit: f64) -> Result<(), Error> {
+        let now = self.now;
+        let rj = self.position_at(j, now);
+        let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
+        let v = self.vel[j as usize] - self.vel[i as usize];
+        if let Some(delay) = predict::pair_touch_time(&d, &v, self.sigma) {
+            let t = now + delay;
+            if t <= limit && t <= self.line_end(j) {
+                if self.member_of[i as usize] != NONE
+                    && self.member_of[i as usize] == self.member_of[j as usize]
+                    && self.linked(i, j)
+                {
+                    return Ok(());
+                }
+                let event =
+                    Event::pair_touch(t, i, self.calendar.stamp(i), j, self.calendar.stamp(j));
+                self.push(event)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Wall and piston touches of `i` (state at `now`) up to `limit`.
+    fn predict_walls(&mut self, i: u32, limit: f64) -> Result<(), Error> {
+        let radius = self.constants.radius;
+        let now = self.now;
+        let k = i as usize;
+        for axis in 0..3 {
+            if self.boundaries.periodic[axis] {
+                continue;
+            }
+            let x = self.pos[k][axis];
+            let v = self.vel[k][axis];
+            let lower_id = (2 * axis) as u8;
+            let upper_id = lower_id + 1;
+            let piston = matches!(self.boundaries.piston, Some(p) if p.axis == axis);
+            if !self.linked(i, Self::wall_tag(lower_id)) {
+                let delay = if piston {
+                    let u = self.boundaries.lower_wall_speed(axis);
+                    predict::piston_touch_time(
+                        x,
+                        v,
+                        self.lower_wall(axis, now),
+                        u,
+                        Side::High,
+                        radius,
+                    )
+                } else {
+                    predict::wall_touch_time(x, v, 0.0, Side::High, radius)
+                };
+                if let Some(delay) = delay {
+                    let t = now + delay;
+                    if t <= limit {
+                        let kind = if piston {
+                            EventKind::PistonTouch {
+                                wall: u32::from(lower_id),
+                            }
+                        } else {
+                            EventKind::WallTouch {
+                                wall: u32::from(lower_id),
+                            }
+                        };
+                        self.push(Event::new(t, kind, i, self.calendar.stamp(i)))?;
+                    }
+                }
+            }
+            if !self.linked(i, Self::wall_tag(upper_id)) {
+                let wall = self.boundaries.upper_wall(axis);
+                if let Some(delay) = predict::wall_touch_time(x, v, wall, Side::Low, radius) {
+                    let t = now + delay;
+                    if t <= limit {
+                        let kind = EventKind::WallTouch {
+                            wall: u32::from(upper_id),
+                        };
+                        self.push(Event::new(t, kind, i, self.calendar.stamp(i)))?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Next cell crossing of free particle `i` (state at `now`).
+    fn predict_cell_exit(&mut self, i: u32) -> Result<(), Error> {
+        let (lo, hi) = self.grid.bounds(self.grid.cell_of[i as usize]);
+        let k = i as usize;
+        if let Some(exit) = predict::cell_exit(&self.pos[k], &self.vel[k], &lo, &hi) {
+            let axis = usize::from(exit.axis);
+            // A crossing that only re-enters the same cell (a single cell
+            // along a walled axis) is not worth an event.
+            if self.grid.cells[axis] > 1 || self.boundaries.periodic[axis] {
+                let kind = EventKind::CellCrossing {
+                    axis: exit.axis,
+                    side: exit.side,
+                };
+                self.push(Event::new(
+                    self.now + exit.time,
+                    kind,
+                    i,
+                    self.calendar.stamp(i),
+                ))?;
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    pub(crate) fn push(&mut self, event: Event) -> Result<(), Error> {
+        self.stats.predictions += 1;
+        self.calendar.push(event).map_err(|e| {
+            Error::Internal(format!(
+                "calendar refused an event at t = {:.9e} s: {e}",
+                self.time()
+            ))
+        })
+    }
+
+    /// Processes events until the absolute time `t_end` [s]; afterwards
+    /// [`Self::snapshot`] gives the state at `t_end`.
+    pub fn run_until(&mut self, t_end: f64) -> Result<(), Error> {
+        let start = Instant::now();
+        let local_end = t_end - self.origin;
+        if local_end.is_nan() || local_end < self.now {
+            return Err(Error::Internal(format!(
+                "run_until({t_end:.9e} s) is before the engine time {:.9e} s",
+                self.time()
+            )));
+        }
+        loop {
+            let next = self.calendar.peek();
+            match next {
+                Some(event) if event.time <= local_end => {
+                    let event = self.calendar.pop().expect("peeked event");
+                    self.process(event)?;
+                }
+                _ => break,
+            }
+        }
+        self.now = local_end;
+        self.stats.loop_seconds += start.elapsed().as_secs_f64();
+        if self.events_since_rebase > REBASE_EVENTS_PER_PARTICLE * self.len() as u64 {
+            self.rebase()?;
+        }
+        Ok(())
+    }
+
+    /// Processes events until `count` more pair touches have happened (or
+    /// nothing can happen any more).
+    pub fn run_pair_touches(&mut self, count: u64) -> Result<(), Error> {
+        let start = Instant::now();
+        let target = self.stats.pair_touches + count;
+        while self.stats.pair_touches < target {
+            let Some(event) = self.calendar.pop() else {
+                break;
+            };
+            self.process(event)?;
+            if self.events_since_rebase > REBASE_EVENTS_PER_PARTICLE * self.len() as u64 {
+                self.rebase()?;
+            }
+        }
+        self.stats.loop_seconds += start.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn process(&mut self, event: Event) -> Result<(), Error> {
+        if event.time < self.now {
+            return Err(Error::Internal(format!(
+                "event at {:.17e} s popped after the clock reached {:.17e} s ({:?})",
+                event.time + self.origin,
+                self.time(),
+                event.kind
+            )));
+        }
+        if event.time == self.last_time {
+            self.same_time_run += 1;
+            self.stats.longest_same_time_run =
+                self.stats.longest_same_time_run.max(self.same_time_run);
+            if self.same_time_run > MAX_EVENTS_AT_ONE_INSTANT {
+                return Err(Error::Internal(format!(
+                    "{} events at one instant t = {:.17e} s (last {:?} of particle {:?}): a round-off loop",
+                    self.same_time_run,
+                    self.time(),
+                    event.kind,
+                    event.particle
+                )));
+            }
+        } else {
+            self.same_time_run = 0;
+            self.last_time = event.time;
+        }
+        self.now = event.time;
+        self.events_since_rebase += 1;
+        let owner = event.particle.unwrap_or(0);
+        match event.kind {
+            EventKind::PairTouch { partner, .. } => self.pair_touch(owner, partner),
+            EventKind::WallTouch { wall } => self.wall_touch(owner, wall as u8, false),
+            EventKind::PistonTouch { wall } => self.wall_touch(owner, wall as u8, true),
+            EventKind::CellCrossing { axis, side } => {
+                self.cell_crossing(owner, usize::from(axis), side)
+            }
+            EventKind::ClusterStep { cluster } => {
+                let valid = self
+                    .clusters
+                    .get(cluster as usize)
+                    .and_then(|c| c.as_ref())
+                    .is_some_and(|c| c.next_step == event.time);
+                if valid {
+                    self.step_cluster(cluster, event.time)
+                } else {
+                    self.stats.rejected += 1;
+                    Ok(())
+                }
+            }
+            EventKind::ContactEnd { .. }
+            | EventKind::WallContactEnd { .. }
+            | EventKind::Sample
+            | EventKind::Stop => Ok(()),
+        }
+    }
+
+    fn cell_crossing(&mut self, i: u32, axis: usize, side: Side) -> Result<(), Error> {
+        self.stats.cell_crossings += 1;
+        self.advance(i, self.now);
+        let k = i as usize;
+        let from = self.grid.cell_of[k];
+        let step: i64 = if side == Side::High { 1 } else { -1 };
+        let coords = self.grid.coords(from);
+        let Some(to_coords) = self.grid.shifted(coords, axis, step) else {
+            // Leaving through a walled face: nothing beyond; the wall event
+            // handles the particle. Re-predict its next crossing only.
+            return self.predict_cell_exit(i);
+        };
+        if self.boundaries.periodic[axis] {
+            let l = self.boundaries.lengths[axis];
+            if step > 0 && to_coords[axis] == 0 {
+                self.pos[k][axis] -= l;
+            } else if step < 0 && to_coords[axis] == self.grid.cells[axis] - 1 {
+                self.pos[k][axis] += l;
+            }
+        }
+        // Pin the coordinate onto the face it crossed, so round-off never
+        // leaves it outside the cell it now belongs to.
+        let to = self.grid.index(to_coords);
+        let (lo, hi) = self.grid.bounds(to);
+        self.pos[k][axis] = if step > 0 { lo[axis] } else { hi[axis] };
+        self.grid.remove(i);
+        self.grid.insert(i, to);
+        let mut found = std::mem::take(&mut self.scratch.neighbours);
+        found.clear();
+        self.grid.for_each_new_neighbour_cell(to, axis, step, |c| {
+            self.grid.for_each_in_cell(c, |j| found.push(j));
+        });
+        for &j in &found {
+            if j != i {
+                self.predict_pair(i, j, f64::INFINITY)?;
+            }
+        }
+        self.scratch.neighbours = found;
+        self.predict_cell_exit(i)
+    }
+
+    fn pair_touch(&mut self, i: u32, j: u32) -> Result<(), Error> {
+        let t = self.now;
+        let ri = self.position_at(i, t);
+        let rj = self.position_at(j, t);
+        let d = self.boundaries.minimum_image(rj - ri);
+        let v = self.vel[j as usize] - self.vel[i as usize];
+        let approach = d.dot(&v);
+        if approach.is_nan() || approach >= 0.0 {
+            self.stats.rejected += 1;
+            return Ok(());
+        }
+        match self.model {
+            ContactModel::Hard => {
+                self.stats.pair_touches += 1;
+                self.advance(i, t);
+                self.advance(j, t);
+                let dv = d * (approach / d.norm_squared());
+                self.vel[i as usize] += dv;
+                self.vel[j as usize] -= dv;
+                // r₁₂·Δp₂ = −m (r₁₂·v₁₂) > 0.
+                self.virial -= self.constants.mass * approach;
+                self.records.push(ContactRecord {
+                    start: self.time(),
+                    end: self.time(),
+                    impact_speed: -approach / d.norm(),
+                    peak_overlap: 0.0,
+                    largest_cluster: 2,
+                    wall: false,
+                });
+                self.calendar.invalidate(i);
+                self.calendar.invalidate(j);
+                self.predict_all(i, f64::INFINITY)?;
+                self.predict_all(j, f64::INFINITY)
+            }
+            ContactModel::Hybrid { .. } => {
+                if self.linked(i, j) {
+                    self.stats.rejected += 1;
+                    return Ok(());
+                }
+                self.stats.pair_touches += 1;
+                let impact_speed = -approach / d.norm();
+                self.open_contact(i, Partner::Particle(j), impact_speed)
+            }
+        }
+    }
+
+    fn wall_touch(&mut self, i: u32, wall: u8, piston: bool) -> Result<(), Error> {
+        let t = self.now;
+        let axis = usize::from(wall / 2);
+        let lower = wall % 2 == 0;
+        let wall_speed = if lower {
+            self.boundaries.lower_wall_speed(axis)
+        } else {
+            0.0
+        };
+        let v = self.vel[i as usize][axis] - wall_speed;
+        // Approaching: towards −axis for the lower wall, +axis for the upper.
+        let approaching = if lower { v < 0.0 } else { v > 0.0 };
+        if !approaching {
+            self.stats.rejected += 1;
+            return Ok(());
+        }
+        if piston {
+            self.stats.piston_touches += 1;
+        } else {
+            self.stats.wall_touches += 1;
+        }
+        match self.model {
+            ContactModel::Hard => {
+                self.advance(i, t);
+                let k = i as usize;
+                let new = wall_speed - v;
+                let dv = new + wall_speed - self.vel[k][axis];
+                self.vel[k][axis] += dv;
+                self.wall_impulse[usize::from(wall)] -= self.constants.mass * dv;
+                self.records.push(ContactRecord {
+                    start: self.time(),
+                    end: self.time(),
+                    impact_speed: v.abs(),
+                    peak_overlap: 0.0,
+                    largest_cluster: 1,
+                    wall: true,
+                });
+                self.calendar.invalidate(i);
+                self.predict_all(i, f64::INFINITY)
+            }
+            ContactModel::Hybrid { .. } => self.open_contact(i, Partner::Wall(wall), v.abs()),
+        }
+    }
+
+    /// Shifts the clock so that the current time is zero: every stored
+    /// time and the calendar move by the same offset (see
+    /// `event::calendar` for why nothing is lost).
+    fn rebase(&mut self) -> Result<(), Error> {
+        let offset = self.now;
+        if offset == 0.0 {
+            return Ok(());
+        }
+        self.calendar
+            .rebase(offset)
+            .map_err(|e| Error::Internal(format!("re-basing the calendar failed: {e}")))?;
+        for t in &mut self.time {
+            *t -= offset;
+        }
+        for cluster in self.clusters.iter_mut().flatten() {
+            cluster.next_step -= offset;
+            for c in &mut cluster.contacts {
+                c.opened -= offset;
+                c.last_kick -= offset;
+                c.planned_end -= offset;
+            }
+        }
+        if let Some(p) = self.boundaries.piston {
+            self.piston_origin += p.speed * offset;
+        }
+        self.origin += offset;
+        self.last_time -= offset;
+        self.now = 0.0;
+        self.events_since_rebase = 0;
+        self.stats.rebases += 1;
+        Ok(())
+    }
+
+    /// The state at the engine's current time, every particle moved along
+    /// its line (members of clusters: inside their current drift, velocity
+    /// as half-kicked). Positions wrapped into the box.
+    pub fn snapshot(&self) -> System {
+        let t = self.now;
+        let positions = (0..self.len() as u32)
+            .map(|i| {
+                let mut p = self.position_at(i, t);
+                self.boundaries.wrap(&mut p);
+                p
+            })
+            .collect();
+        System {
+            constants: self.constants,
+            boundaries: self.boundaries.clone(),
+            positions,
+            velocities: self.vel.clone(),
+            time: self.time(),
+        }
+    }
+
+    /// Elastic energy of all open contacts at the current time [J].
+    pub fn elastic_energy(&self) -> f64 {
+        let t = self.now;
+        let mut energy = 0.0;
+        for cluster in self.clusters.iter().flatten() {
+            for c in &cluster.contacts {
+                let overlap = self.overlap(c, t).0;
+                energy += match c.partner {
+                    Partner::Particle(_) => self.constants.pair.energy(overlap),
+                    Partner::Wall(_) => self.constants.wall.energy(overlap),
+                };
+            }
+        }
+        energy
+    }
+
+    /// Overlap [m] of a contact at local time `t` on the members' lines, and
+    /// the unit normal from `a` towards its partner (for a wall: from the
+    /// particle into the wall), and the centre distance [m].
+    #[inline]
+    pub(crate) fn overlap(&self, c: &Contact, t: f64) -> (f64, Vec3, f64) {
+        let ra = self.position_at(c.a, t);
+        match c.partner {
+            Partner::Particle(b) => {
+                let d = self.boundaries.minimum_image(self.position_at(b, t) - ra);
+                let r = d.norm();
+                (self.sigma - r, d / r, r)
+            }
+            Partner::Wall(w) => {
+                let axis = usize::from(w / 2);
+                let mut normal = Vec3::zeros();
+                let h = if w % 2 == 0 {
+                    normal[axis] = -1.0;
+                    ra[axis] - self.lower_wall(axis, t)
+                } else {
+                    normal[axis] = 1.0;
+                    self.boundaries.upper_wall(axis) - ra[axis]
+                };
+                (self.constants.radius - h, normal, h)
+            }
+        }
+    }
+
+    /// Checks that no value is NaN or infinite (the chokepoint of STYLE
+    /// habit 13), naming the first bad particle and the time.
+    pub fn check_finite(&self) -> Result<(), Error> {
+        for i in 0..self.len() {
+            let ok = self.pos[i].iter().all(|x| x.is_finite())
+                && self.vel[i].iter().all(|x| x.is_finite())
+                && self.time[i].is_finite();
+            if !ok {
+                return Err(Error::Internal(format!(
+                    "non-finite state of particle {i} at t = {:.9e} s: position {:?}, velocity {:?}",
+                    self.time(),
+                    self.pos[i],
+                    self.vel[i]
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The owner ids of the particles, for iteration.
+    pub fn particle_ids(&self) -> std::ops::Range<ParticleId> {
+        0..self.len() as ParticleId
+    }
+}
