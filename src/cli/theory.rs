@@ -6,5 +6,7 @@ pub struct TheoryArgs {}
 
 /// Runs `softgran theory`.
 pub fn run(_args: TheoryArgs) -> crate::Result<()> {
-    Err(crate::Error::Internal("softgran theory has not landed yet".into()))
+    Err(crate::Error::Internal(
+        "softgran theory has not landed yet".into(),
+    ))
 }
