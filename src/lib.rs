@@ -17,6 +17,7 @@ pub mod cli;
 pub mod error;
 pub mod hertz;
 pub mod material;
+pub mod plot;
 pub mod quadrature;
 pub mod theory;
 pub mod units;
