@@ -157,7 +157,7 @@ fn py_roots(eta: f64) -> [Complex<f64>; 3] {
 /// (inside the core). For x > 2 the formula is no longer g (the second shell
 /// adds terms) and `None` is returned.
 pub fn rdf_exact_py(x: f64, packing_fraction: f64) -> Option<f64> {
-    if !(x <= 2.0 + 1e-12) {
+    if x.is_nan() || x > 2.0 + 1e-12 {
         return None;
     }
     if x < 1.0 {
@@ -187,7 +187,7 @@ pub fn rdf_exact_py(x: f64, packing_fraction: f64) -> Option<f64> {
 /// equally spaced points (the deviation grows like (x − 1)⁴ and is smooth, so
 /// the sampled maximum is the maximum to plotting accuracy).
 pub fn max_relative_deviation_polynomial(x_max: f64, packing_fraction: f64) -> f64 {
-    if !(x_max <= 2.0) {
+    if x_max.is_nan() || x_max > 2.0 {
         return f64::INFINITY;
     }
     let x_max = x_max.max(1.0);

@@ -108,7 +108,7 @@ pub fn integral_quadrature(zeta: f64, panels: usize, g: impl Fn(f64) -> f64) -> 
 /// I(ζ) by composite Simpson in x on [1, 1/ζ] with `intervals` (made even)
 /// intervals [–]: the paper's method, kept to show its N^−3.5 convergence.
 pub fn integral_simpson(zeta: f64, intervals: usize, g: impl Fn(f64) -> f64) -> f64 {
-    let n = (intervals.max(2) + 1) / 2 * 2;
+    let n = intervals.max(2).div_ceil(2) * 2;
     let (a, b) = (1.0, 1.0 / zeta);
     let h = (b - a) / n as f64;
     let f = |x: f64| (1.0 - zeta * x).max(0.0).powf(2.5) * g(x) * x * x;
@@ -221,7 +221,7 @@ pub fn minimise(volume_fraction: f64, t_star: f64) -> Result<Minimum, TheoryErro
     };
     let mut gap = (1e-3 * t_star.powf(0.4)).min(1e-2);
     let mut tries = 0;
-    while !(slope(1.0 - gap) > 0.0) {
+    while slope(1.0 - gap).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         gap *= 0.1;
         tries += 1;
         if tries > 20 {
@@ -255,7 +255,8 @@ pub fn minimise(volume_fraction: f64, t_star: f64) -> Result<Minimum, TheoryErro
     let polished = trial(nu, t_star, zeta);
     // The polish must not lose the minimum Brent found (it cannot, up to the
     // flatness of F at its minimum); this is an internal invariant.
-    if !(polished.free_energy <= brent.value + 1e-12 * brent.value.abs().max(1.0)) {
+    let allowed = brent.value + 1e-12 * brent.value.abs().max(1.0);
+    if polished.free_energy.is_nan() || polished.free_energy > allowed {
         return Err(no_minimum());
     }
     Ok(Minimum {

@@ -187,7 +187,7 @@ pub fn ideal_gas_strong_shock() -> ShockRatios {
 /// (Eq. 27; Rankine–Hugoniot, solid lines of Figs. 5–6). An infinite M_p0
 /// gives Eqs. 28–29. `volume_fraction` is left NaN (an ideal gas has none).
 pub fn ideal_gas_piston_shock(piston_mach: f64) -> Result<ShockRatios, TheoryError> {
-    if !(piston_mach > 0.0) {
+    if piston_mach.is_nan() || piston_mach <= 0.0 {
         return Err(TheoryError::Domain {
             name: "M_p0",
             value: piston_mach,

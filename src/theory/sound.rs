@@ -85,7 +85,7 @@ pub fn sound_speed(
     };
     let y = (z + t_dz_dt).powi(2) / (psi + t_dpsi_dt);
     let a2 = z + nu_dz_dnu + y;
-    if !(a2 > 0.0) {
+    if a2.is_nan() || a2 <= 0.0 {
         return Err(TheoryError::Domain {
             name: "a^2/T",
             value: a2,
