@@ -1,6 +1,7 @@
 //! Validation of `softgran::theory` against the independent reference values
-//! of `shared/physics/*.csv` (see `tests/theory_common/mod.rs` for where the
-//! files are read from). Every row of every file is compared.
+//! of `shared/physics/*.csv`, read from `CARGO_MANIFEST_DIR/../shared/physics`
+//! or, when that is absent, from the verbatim copy in `tests/data/physics/`.
+//! Every row of every file is compared.
 //!
 //! Tolerances (relative): z, ψ, ζ_m, A^e* 1e-7; shock 1e-6; sound 1e-6;
 //! contact time 1e-9; primitives 1e-9 (the files carry 12 significant
@@ -10,12 +11,11 @@
 //! 0.01 divides that error by 0.01, so ~1e-9 is what agreement can mean
 //! (measured: 2e-11 at worst). The central 1 % columns likewise (1e-8).
 
-mod theory_common;
-
 use softgran::material::Material;
 use softgran::theory::eos::{self, Derivative};
 use softgran::theory::{contact_time, hard_sphere, perturbation, shock, sound};
-use theory_common::{Worst, num, rows};
+use std::collections::HashMap;
+use std::path::PathBuf;
 
 #[test]
 fn data_copy_is_identical_to_the_shared_files() {
@@ -26,8 +26,8 @@ fn data_copy_is_identical_to_the_shared_files() {
         "contact_time.csv",
         "primitives.csv",
     ];
-    let shared = theory_common::shared_dir();
-    let copy = theory_common::copy_dir();
+    let shared = shared_dir();
+    let copy = copy_dir();
     for name in names {
         let local = std::fs::read(copy.join(name)).expect("tests/data/physics copy exists");
         if let Ok(reference) = std::fs::read(shared.join(name)) {
@@ -342,5 +342,124 @@ fn shock_solution_satisfies_the_conservation_laws() {
         for (name, r) in [("mass", mass), ("momentum", momentum), ("energy", energy)] {
             assert!(r.abs() < 1e-10, "Pi={pi} nu0={nu0}: {name} residual {r:e}");
         }
+    }
+}
+
+// ---- helpers: loading the reference CSV files ----
+/// The shared reference directory, if present.
+pub fn shared_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/physics")
+}
+
+/// The in-repository copy.
+pub fn copy_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/physics")
+}
+
+/// Path of reference file `name`: the shared one when it exists, else the copy.
+pub fn reference_path(name: &str) -> PathBuf {
+    let shared = shared_dir().join(name);
+    if shared.exists() {
+        shared
+    } else {
+        copy_dir().join(name)
+    }
+}
+
+/// One CSV row, column name -> raw text.
+pub type Row = HashMap<String, String>;
+
+/// All rows of reference file `name`.
+pub fn rows(name: &str) -> Vec<Row> {
+    let path = reference_path(name);
+    let mut reader = csv::Reader::from_path(&path)
+        .unwrap_or_else(|e| panic!("cannot open {}: {e}", path.display()));
+    let headers = reader.headers().expect("CSV headers").clone();
+    let rows: Vec<Row> = reader
+        .records()
+        .map(|r| {
+            let r = r.expect("CSV record");
+            headers
+                .iter()
+                .zip(r.iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect();
+    assert!(!rows.is_empty(), "{} has no rows", path.display());
+    rows
+}
+
+/// Column `key` of `row` as f64.
+pub fn num(row: &Row, key: &str) -> f64 {
+    let text = row
+        .get(key)
+        .unwrap_or_else(|| panic!("missing column {key}"));
+    text.trim()
+        .parse()
+        .unwrap_or_else(|_| panic!("column {key}: not a number: {text:?}"))
+}
+
+/// Relative difference |a − b| / |b| (absolute when b = 0).
+pub fn rel(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        a.abs()
+    } else {
+        ((a - b) / b).abs()
+    }
+}
+
+/// Tracks the worst relative error of one named quantity over a file.
+#[derive(Debug)]
+pub struct Worst {
+    pub name: &'static str,
+    pub tolerance: f64,
+    pub worst: f64,
+    pub at: String,
+    pub count: usize,
+}
+
+impl Worst {
+    pub fn new(name: &'static str, tolerance: f64) -> Self {
+        Self {
+            name,
+            tolerance,
+            worst: 0.0,
+            at: String::new(),
+            count: 0,
+        }
+    }
+
+    /// Records `got` against `want` at `label`.
+    pub fn check(&mut self, got: f64, want: f64, label: impl Into<String>) {
+        let e = rel(got, want);
+        self.count += 1;
+        assert!(
+            got.is_finite(),
+            "{}: non-finite at {}",
+            self.name,
+            label.into()
+        );
+        if e > self.worst || e.is_nan() {
+            self.worst = e;
+            self.at = label.into();
+        }
+    }
+
+    /// Prints the summary and fails if the worst error is above tolerance.
+    pub fn finish(&self) {
+        println!(
+            "{:<34} n = {:>3}  worst rel = {:.2e}  (tol {:.0e})  at {}",
+            self.name, self.count, self.worst, self.tolerance, self.at
+        );
+        assert!(self.count > 0, "{}: nothing compared", self.name);
+        assert!(
+            self.worst <= self.tolerance,
+            "{}: worst relative error {:e} > {:e} at {}",
+            self.name,
+            self.worst,
+            self.tolerance,
+            self.at
+        );
     }
 }
