@@ -21,6 +21,7 @@ pub mod event;
 pub mod hertz;
 pub mod init;
 pub mod material;
+pub mod plot;
 pub mod quadrature;
 pub mod scene;
 pub mod system;
