@@ -47,8 +47,7 @@ pub fn pair_touch_time(
         return None;
     }
     let approach = relative_position.dot(relative_velocity);
-    // `!(b < 0)` also rejects a NaN rate.
-    if !(approach < 0.0) {
+    if approach.is_nan() || approach >= 0.0 {
         return None;
     }
     let gap = relative_position.dot(relative_position) - touch_distance * touch_distance;
@@ -60,7 +59,7 @@ pub fn pair_touch_time(
     }
     let speed_squared = relative_velocity.dot(relative_velocity);
     let discriminant = approach * approach - speed_squared * gap;
-    if !(discriminant >= 0.0) {
+    if discriminant.is_nan() || discriminant < 0.0 {
         return None;
     }
     let time = gap / (-approach + discriminant.sqrt());

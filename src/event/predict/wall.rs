@@ -34,7 +34,7 @@ pub fn wall_touch_time(
     }
     let sign = side.sign();
     let rate = sign * velocity;
-    if !(rate < 0.0) {
+    if rate.is_nan() || rate >= 0.0 {
         return None;
     }
     let gap = sign * (position - wall_position) - touch_distance;
