@@ -89,6 +89,7 @@ pub enum EventKind {
 impl EventKind {
     /// The partner particle and its stamp, for the kinds that involve two
     /// particles.
+    #[inline]
     pub fn partner(&self) -> Option<(ParticleId, Stamp)> {
         match *self {
             EventKind::PairTouch {
@@ -104,6 +105,7 @@ impl EventKind {
     }
 
     /// Rank of the kind in the tie-break order (its declaration order).
+    #[inline]
     fn rank(&self) -> u8 {
         match self {
             EventKind::ContactEnd { .. } => 0,
@@ -201,6 +203,7 @@ impl Event {
 }
 
 impl Ord for Event {
+    #[inline]
     fn cmp(&self, other: &Self) -> Ordering {
         // `None < Some` for Option; system events must come after particle
         // events of the same kind rank, which never happens (their ranks are
@@ -215,12 +218,14 @@ impl Ord for Event {
 }
 
 impl PartialOrd for Event {
+    #[inline]
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         Some(self.cmp(other))
     }
 }
 
 impl PartialEq for Event {
+    #[inline]
     fn eq(&self, other: &Self) -> bool {
         self.cmp(other) == Ordering::Equal
     }
