@@ -278,7 +278,7 @@ mod tests {
             (5.5, [false, true, false]),
         ] {
             let b = boundaries([cells; 3], periodic);
-            let g = Grid::new(&b, 1, 1.0);
+            let g = Grid::new(&b, 100_000, 1.0);
             for index in 0..g.len() as u32 {
                 let mut seen = Vec::new();
                 g.for_each_neighbour_cell(index, |c| seen.push(c));
@@ -294,7 +294,7 @@ mod tests {
     #[test]
     fn linked_lists_follow_moves() {
         let b = boundaries([4.0; 3], [true; 3]);
-        let mut g = Grid::new(&b, 3, 1.0);
+        let mut g = Grid::new(&b, 1000, 1.0);
         g.insert(0, 5);
         g.insert(1, 5);
         g.insert(2, 7);
@@ -311,7 +311,7 @@ mod tests {
     #[test]
     fn new_layer_plus_old_block_covers_new_block() {
         let b = boundaries([6.0; 3], [true; 3]);
-        let g = Grid::new(&b, 1, 1.0);
+        let g = Grid::new(&b, 100_000, 1.0);
         let from = g.index([2, 2, 2]);
         let to = g.index([3, 2, 2]);
         let mut old = Vec::new();
