@@ -26,7 +26,7 @@ use super::event_loop::{
 };
 use crate::Vec3;
 use crate::error::Error;
-use crate::event::{Calendar, Event, EventKind};
+use crate::event::{Calendar, Event, EventKind, Side};
 use crate::hertz::ContactLaw;
 
 /// ω t_c of a binary Hertz contact at its peak (ω² = (3/2) k δ_m^{1/2} / μ),
@@ -34,6 +34,11 @@ use crate::hertz::ContactLaw;
 /// for an isolated pair at its deepest and binds only for clusters stiffer
 /// than that (many-body squeezes, a particle pinned against the piston).
 pub const STABILITY_GUARD: f64 = 4.03;
+
+/// Length of the quiet window of a simple cluster in units of t_c(v_n) [–]:
+/// a little longer than the binary contact itself (oblique contacts are
+/// shorter than t_c(v_n), see `notes/hybrid.md`).
+pub const QUIET_WINDOW: f64 = 1.25;
 
 /// Work arrays reused by every step (no allocation per step once warm).
 #[derive(Debug, Clone, Default)]
@@ -44,6 +49,12 @@ pub(crate) struct Scratch {
     force: Vec<Vec3>,
     virial: Vec<f64>,
     stiffness: Vec<f64>,
+    has_contact: Vec<bool>,
+    group_of_root: Vec<u32>,
+    member_group: Vec<u32>,
+    contact_group: Vec<u32>,
+    dt_group: Vec<f64>,
+    omega2: Vec<f64>,
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
@@ -71,11 +82,8 @@ impl<C: Calendar> EventEngine<C> {
     }
 
     fn new_cluster(&mut self, members: Vec<u32>) -> u32 {
-        let cluster = Cluster {
-            members,
-            contacts: Vec::new(),
-            next_step: self.now,
-        };
+        let mut cluster = Cluster::new(self.now);
+        cluster.members = members;
         self.stats.clusters_formed += 1;
         if let Some(slot) = self.free_slots.pop() {
             self.clusters[slot as usize] = Some(cluster);
@@ -155,6 +163,7 @@ impl<C: Calendar> EventEngine<C> {
                 self.member_of[joiner as usize] = a;
                 let size = {
                     let c = self.clusters[a as usize].as_mut().expect("live cluster");
+                    c.quiet_until = f64::NEG_INFINITY;
                     c.members.push(joiner);
                     c.members.len()
                 };
@@ -184,6 +193,7 @@ impl<C: Calendar> EventEngine<C> {
                 self.stats.cluster_merges += 1;
                 {
                     let c = self.clusters[a as usize].as_mut().expect("live cluster");
+                    c.quiet_until = f64::NEG_INFINITY;
                     c.members.extend_from_slice(&other.members);
                     c.contacts.extend(other.contacts);
                 }
@@ -213,6 +223,7 @@ impl<C: Calendar> EventEngine<C> {
         let contact = self.contact(i, partner, impact_speed, size);
         self.link(i, partner)?;
         if let Some(c) = self.clusters[cluster as usize].as_mut() {
+            c.quiet_until = f64::NEG_INFINITY;
             c.contacts.push(contact);
         }
         Ok(())
@@ -251,10 +262,24 @@ impl<C: Calendar> EventEngine<C> {
         };
         self.free_slots.push(cluster);
         self.stats.substeps += 1;
-        // 1. Members to t, into their cells.
-        for &m in &c.members {
+        // 1. Members to t, into their cells. A quiet member that changed
+        // cell looks at its new neighbourhood (as a free particle does at a
+        // cell crossing) and wakes the cluster if anything is within reach.
+        let quiet = t < c.quiet_until;
+        for index in 0..c.members.len() {
+            let m = c.members[index];
             self.advance(m, t);
+            let before = self.grid.cell_of[m as usize];
             self.rebin(m);
+            if quiet && self.grid.cell_of[m as usize] != before {
+                let own_wall = c.contacts.first().and_then(|k| match k.partner {
+                    Partner::Wall(w) => Some(usize::from(w)),
+                    Partner::Particle(_) => None,
+                });
+                if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall) {
+                    c.quiet_until = f64::NEG_INFINITY;
+                }
+            }
         }
         // 2-3. Forces at t; contacts back at zero overlap while receding end.
         let mut scratch = std::mem::take(&mut self.scratch);
@@ -297,142 +322,153 @@ impl<C: Calendar> EventEngine<C> {
             k += 1;
         }
         // 5. Connected components of the remaining contact graph.
+        let members = c.members.len();
         if scratch.local.len() < self.len() {
             scratch.local.resize(self.len(), NONE);
         }
         scratch.parent.clear();
+        scratch.has_contact.clear();
+        scratch.has_contact.resize(members, false);
         for (index, &m) in c.members.iter().enumerate() {
             scratch.local[m as usize] = index as u32;
             scratch.parent.push(index as u32);
         }
-        let mut has_contact = vec![false; c.members.len()];
         for contact in &c.contacts {
             let la = scratch.local[contact.a as usize];
-            has_contact[la as usize] = true;
+            scratch.has_contact[la as usize] = true;
             if let Partner::Particle(b) = contact.partner {
                 let lb = scratch.local[b as usize];
-                has_contact[lb as usize] = true;
+                scratch.has_contact[lb as usize] = true;
                 let (ra, rb) = (find(&mut scratch.parent, la), find(&mut scratch.parent, lb));
                 if ra != rb {
                     scratch.parent[ra.max(rb) as usize] = ra.min(rb);
                 }
             }
         }
-        // Component of each member (by root), clusters in order of first member.
-        let mut roots: Vec<u32> = Vec::new();
-        let mut groups: Vec<Cluster> = Vec::new();
-        let mut freed: Vec<u32> = Vec::new();
-        let mut group_of_root = vec![NONE; c.members.len()];
-        for (index, &m) in c.members.iter().enumerate() {
-            if !has_contact[index] {
-                freed.push(m);
+        // Group index of every member (NONE: freed), groups in order of
+        // their first member, so the result never depends on anything but
+        // the cluster's own order.
+        scratch.group_of_root.clear();
+        scratch.group_of_root.resize(members, NONE);
+        scratch.member_group.clear();
+        let mut groups = 0usize;
+        for index in 0..members {
+            if !scratch.has_contact[index] {
+                scratch.member_group.push(NONE);
                 continue;
             }
-            let root = find(&mut scratch.parent, index as u32);
-            if group_of_root[root as usize] == NONE {
-                group_of_root[root as usize] = groups.len() as u32;
-                roots.push(root);
-                groups.push(Cluster::default());
+            let root = find(&mut scratch.parent, index as u32) as usize;
+            if scratch.group_of_root[root] == NONE {
+                scratch.group_of_root[root] = groups as u32;
+                groups += 1;
             }
-            groups[group_of_root[root as usize] as usize]
-                .members
-                .push(m);
+            scratch.member_group.push(scratch.group_of_root[root]);
         }
-        let forces = std::mem::take(&mut scratch.force);
-        let virials = std::mem::take(&mut scratch.virial);
-        let stiffness = std::mem::take(&mut scratch.stiffness);
-        let mut contact_group: Vec<(u32, usize)> = Vec::with_capacity(c.contacts.len());
-        for (index, contact) in c.contacts.iter().enumerate() {
-            let la = scratch.local[contact.a as usize];
-            let root = find(&mut scratch.parent, la);
-            contact_group.push((group_of_root[root as usize], index));
+        scratch.contact_group.clear();
+        for contact in &c.contacts {
+            let la = scratch.local[contact.a as usize] as usize;
+            scratch.contact_group.push(scratch.member_group[la]);
         }
-        self.scratch = scratch;
-        // 6. Sub-step of each component: min t_c(v_n)/n, stability and drift guards.
+        // 6. Sub-step of each group: min t_c(v_n)/n, stability and drift guards.
         let n_sub = self.substeps();
         let mass = self.constants.mass;
-        let mut dt_group = vec![f64::INFINITY; groups.len()];
-        let mut omega2 = vec![0.0f64; c.members.len()];
-        for &(g, index) in &contact_group {
-            let contact = &c.contacts[index];
-            dt_group[g as usize] = dt_group[g as usize].min(contact.dt);
-            let la = self.scratch.local[contact.a as usize] as usize;
+        scratch.dt_group.clear();
+        scratch.dt_group.resize(groups, f64::INFINITY);
+        scratch.omega2.clear();
+        scratch.omega2.resize(members, 0.0);
+        for (index, contact) in c.contacts.iter().enumerate() {
+            let g = scratch.contact_group[index] as usize;
+            scratch.dt_group[g] = scratch.dt_group[g].min(contact.dt);
+            let la = scratch.local[contact.a as usize] as usize;
             match contact.partner {
                 Partner::Particle(b) => {
-                    let lb = self.scratch.local[b as usize] as usize;
-                    omega2[la] += 2.0 * stiffness[index] / mass;
-                    omega2[lb] += 2.0 * stiffness[index] / mass;
+                    let lb = scratch.local[b as usize] as usize;
+                    scratch.omega2[la] += 2.0 * scratch.stiffness[index] / mass;
+                    scratch.omega2[lb] += 2.0 * scratch.stiffness[index] / mass;
                 }
-                Partner::Wall(_) => omega2[la] += stiffness[index] / mass,
+                Partner::Wall(_) => scratch.omega2[la] += scratch.stiffness[index] / mass,
             }
         }
-        for (g, group) in groups.iter().enumerate() {
-            for &m in &group.members {
-                let l = self.scratch.local[m as usize] as usize;
-                if omega2[l] > 0.0 {
-                    dt_group[g] = dt_group[g].min(STABILITY_GUARD / (n_sub * omega2[l].sqrt()));
-                }
-                let speed = self.vel[m as usize].norm();
-                if speed > 0.0 {
-                    dt_group[g] = dt_group[g].min(self.drift_margin / speed);
-                }
+        for (index, &m) in c.members.iter().enumerate() {
+            let g = scratch.member_group[index];
+            if g == NONE {
+                continue;
+            }
+            let g = g as usize;
+            if scratch.omega2[index] > 0.0 {
+                scratch.dt_group[g] =
+                    scratch.dt_group[g].min(STABILITY_GUARD / (n_sub * scratch.omega2[index].sqrt()));
+            }
+            let speed = self.vel[m as usize].norm();
+            if speed > 0.0 {
+                scratch.dt_group[g] = scratch.dt_group[g].min(self.drift_margin / speed);
             }
         }
         // Kicks: closing (weight t − last_kick) and opening (weight dt) together.
-        for &(g, index) in &contact_group {
-            let dt = dt_group[g as usize];
-            let contact = &mut c.contacts[index];
+        for (index, contact) in c.contacts.iter_mut().enumerate() {
+            let dt = scratch.dt_group[scratch.contact_group[index] as usize];
             let weight = 0.5 * ((t - contact.last_kick) + dt);
-            let dv = forces[index] * (weight / mass);
+            let dv = scratch.force[index] * (weight / mass);
             self.vel[contact.a as usize] += dv;
             match contact.partner {
                 Partner::Particle(b) => {
                     self.vel[b as usize] -= dv;
-                    self.virial += virials[index] * weight;
+                    self.virial += scratch.virial[index] * weight;
                 }
                 Partner::Wall(w) => {
                     self.wall_impulse[usize::from(w)] -= mass * dv[usize::from(w / 2)];
                 }
             }
             contact.last_kick = t;
-            contact.kick_force = forces[index];
-            contact.kick_virial = virials[index];
+            contact.kick_force = scratch.force[index];
+            contact.kick_virial = scratch.virial[index];
             contact.planned_end = t + dt;
         }
-        // Hand the contacts to their groups.
-        let mut contacts: Vec<Option<Contact>> = c.contacts.drain(..).map(Some).collect();
-        for &(g, index) in &contact_group {
-            if let Some(contact) = contacts[index].take() {
-                groups[g as usize].contacts.push(contact);
+        let freed_any = scratch.member_group.contains(&NONE);
+        self.scratch = scratch;
+        // Install the groups. Common case: one group, nobody freed, so the
+        // cluster keeps its slot and its vectors.
+        if groups == 1 && !freed_any {
+            c.next_step = t + self.scratch.dt_group[0];
+            let size = c.members.len() as u32;
+            for contact in &mut c.contacts {
+                contact.largest_cluster = contact.largest_cluster.max(size);
+            }
+            self.stats.largest_cluster = self.stats.largest_cluster.max(u64::from(size));
+            let slot = self.free_slots.pop().expect("slot freed above");
+            self.clusters[slot as usize] = Some(c);
+            return self.predict_cluster(slot, t);
+        }
+        let mut split: Vec<Cluster> = (0..groups)
+            .map(|g| Cluster::new(t + self.scratch.dt_group[g]))
+            .collect();
+        let mut freed: Vec<u32> = Vec::new();
+        for (index, &m) in c.members.iter().enumerate() {
+            match self.scratch.member_group[index] {
+                NONE => freed.push(m),
+                g => split[g as usize].members.push(m),
             }
         }
-        // Install the groups: the first reuses a slot, the others get new ones.
-        let mut installed: Vec<u32> = Vec::with_capacity(groups.len());
-        for (g, mut group) in groups.into_iter().enumerate() {
+        for (index, contact) in c.contacts.drain(..).enumerate() {
+            split[self.scratch.contact_group[index] as usize].contacts.push(contact);
+        }
+        let mut installed: Vec<u32> = Vec::with_capacity(groups);
+        for (g, mut group) in split.into_iter().enumerate() {
             let size = group.members.len() as u32;
             for contact in &mut group.contacts {
                 contact.largest_cluster = contact.largest_cluster.max(size);
             }
             self.stats.largest_cluster = self.stats.largest_cluster.max(u64::from(size));
-            group.next_step = t + dt_group[g];
             let slot = if g == 0 {
                 let slot = self.free_slots.pop().expect("slot freed above");
-                self.clusters[slot as usize] = Some(group);
+                self.clusters[slot as usize] = Some(std::mem::take(&mut group));
                 slot
             } else {
-                let members = std::mem::take(&mut group.members);
-                let slot = self.new_cluster(members);
-                let cluster = self.clusters[slot as usize].as_mut().expect("new cluster");
-                cluster.contacts = std::mem::take(&mut group.contacts);
-                cluster.next_step = group.next_step;
-                slot
+                self.stats.clusters_formed += 1;
+                self.install(group)
             };
-            let members = self.clusters[slot as usize]
-                .as_ref()
-                .expect("installed")
-                .members
-                .clone();
-            for &m in &members {
+            let cluster = self.clusters[slot as usize].as_ref().expect("installed");
+            for &m in &cluster.members {
                 self.member_of[m as usize] = slot;
             }
             installed.push(slot);
@@ -440,26 +476,185 @@ impl<C: Calendar> EventEngine<C> {
         for &m in &freed {
             self.member_of[m as usize] = NONE;
         }
-        drop(c);
-        // Predictions: members inside their drift, freed particles for good.
+        // Every group's drift is set before anyone predicts against it.
         for &slot in &installed {
-            let (members, end) = {
-                let cluster = self.clusters[slot as usize].as_ref().expect("installed");
-                (cluster.members.clone(), cluster.next_step)
-            };
-            self.push(Event::system(end, EventKind::ClusterStep { cluster: slot }))?;
-            for &m in &members {
-                self.calendar.invalidate(m);
-            }
-            for &m in &members {
-                self.predict_all(m, end)?;
-            }
+            self.predict_cluster(slot, t)?;
         }
         for &m in &freed {
             self.calendar.invalidate(m);
             self.predict_all(m, f64::INFINITY)?;
         }
         Ok(())
+    }
+
+    fn install(&mut self, cluster: Cluster) -> u32 {
+        if let Some(slot) = self.free_slots.pop() {
+            self.clusters[slot as usize] = Some(cluster);
+            slot
+        } else {
+            self.clusters.push(Some(cluster));
+            (self.clusters.len() - 1) as u32
+        }
+    }
+
+    /// Schedules the next step of `slot` and its members' predictions inside
+    /// the coming drift, unless the cluster is quiet (an isolated pair or a
+    /// single particle on a wall that no third body can reach before the
+    /// contact is over: see [`Self::try_quiet`]).
+    fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
+        let (end, quiet, tried) = {
+            let cluster = self.clusters[slot as usize].as_ref().expect("installed");
+            (cluster.next_step, t < cluster.quiet_until, cluster.quiet_tried)
+        };
+        self.push(Event::system(end, EventKind::ClusterStep { cluster: slot }))?;
+        // The members' lines changed at this kick: every event predicted on
+        // the old lines (by them or against them) is stale, quiet or not.
+        let members = std::mem::take(&mut self.clusters[slot as usize].as_mut().expect("installed").members);
+        for &m in &members {
+            self.calendar.invalidate(m);
+        }
+        self.clusters[slot as usize].as_mut().expect("installed").members = members;
+        if quiet || (!tried && self.try_quiet(slot, t)?) {
+            return Ok(());
+        }
+        let members = std::mem::take(&mut self.clusters[slot as usize].as_mut().expect("installed").members);
+        let mut result = Ok(());
+        for &m in &members {
+            result = self.predict_all(m, end);
+            if result.is_err() {
+                break;
+            }
+        }
+        self.clusters[slot as usize].as_mut().expect("installed").members = members;
+        result
+    }
+
+    /// Tries to make a fresh simple cluster quiet: with v_n its impact
+    /// speed, every member stays within `margin` = k v_n W of its current
+    /// line over the window W = [`QUIET_WINDOW`] t_c(v_n) (a member's
+    /// velocity changes by at most v_n in a pair contact, k = 1, and by at
+    /// most 2 v_n on a wall, k = 2). If no neighbour line comes within
+    /// 2R + margin (+ the neighbour's own margin if it is quiet) and no wall
+    /// within R + margin during W, nothing can touch the members before the
+    /// window ends, and per-drift predictions are skipped. Whoever changes
+    /// its line later re-predicts against the members with the margin
+    /// ([`Self::predict_pair`]) and wakes the cluster up if needed.
+    fn try_quiet(&mut self, slot: u32, t: f64) -> Result<bool, Error> {
+        if !self.quiet_pairs {
+            return Ok(false);
+        }
+        let (simple, contact) = {
+            let cluster = self.clusters[slot as usize].as_mut().expect("installed");
+            cluster.quiet_tried = true;
+            let simple = cluster.contacts.len() == 1
+                && match cluster.contacts[0].partner {
+                    Partner::Particle(_) => cluster.members.len() == 2,
+                    Partner::Wall(_) => cluster.members.len() == 1,
+                };
+            (simple, cluster.contacts.first().cloned())
+        };
+        let Some(contact) = contact else { return Ok(false) };
+        if !simple {
+            return Ok(false);
+        }
+        let law = self.law(contact.partner);
+        let until = contact.opened + QUIET_WINDOW * law.duration(contact.impact_speed);
+        let factor = match contact.partner {
+            Partner::Particle(_) => 1.0,
+            Partner::Wall(_) => 2.0,
+        };
+        let margin = 1.05 * factor * contact.impact_speed * (until - t) + 1e-9 * self.sigma;
+        if !(until > t) || margin > self.drift_margin {
+            return Ok(false);
+        }
+        let own_wall = match contact.partner {
+            Partner::Wall(w) => Some(usize::from(w)),
+            Partner::Particle(_) => None,
+        };
+        let members = self.clusters[slot as usize].as_ref().expect("installed").members.clone();
+        for &m in &members {
+            if self.quiet_scan(m, slot, t, until, margin, own_wall) {
+                return Ok(false);
+            }
+        }
+        let cluster = self.clusters[slot as usize].as_mut().expect("installed");
+        cluster.quiet_until = until;
+        cluster.margin = margin;
+        Ok(true)
+    }
+
+    /// Whether anything can come within reach of quiet member `m` (state
+    /// at `t`) before `until`: a neighbour line within 2R + `margin` (+ its
+    /// own margin if quiet; such a neighbour is woken), or a wall other than
+    /// `own_wall` within R + `margin`.
+    fn quiet_scan(
+        &mut self,
+        m: u32,
+        slot: u32,
+        t: f64,
+        until: f64,
+        margin: f64,
+        own_wall: Option<usize>,
+    ) -> bool {
+        let mut found = std::mem::take(&mut self.scratch.neighbours);
+        found.clear();
+        let cell = self.grid.cell_of[m as usize];
+        self.grid.for_each_neighbour_cell(cell, |c| {
+            self.grid.for_each_in_cell(c, |j| found.push(j));
+        });
+        let rm = self.pos[m as usize];
+        let vm = self.vel[m as usize];
+        let mut candidate = false;
+        for &j in &found {
+            if self.member_of[j as usize] == slot {
+                continue;
+            }
+            let (extra, window_end) = self.quiet_margin(j);
+            let rj = self.position_at(j, t);
+            let d = self.boundaries.minimum_image(rj - rm);
+            let v = self.vel[j as usize] - vm;
+            let reach = self.sigma + margin + extra;
+            if let Some(delay) = super::event_loop::reach_time(&d, &v, reach) {
+                let limit = until.min(self.line_end(j).max(window_end));
+                if t + delay <= limit {
+                    candidate = true;
+                    self.wake(j);
+                    break;
+                }
+            }
+        }
+        self.scratch.neighbours = found;
+        if candidate {
+            return true;
+        }
+        let radius = self.constants.radius + margin;
+        for axis in 0..3 {
+            if self.boundaries.periodic[axis] {
+                continue;
+            }
+            let u = self.boundaries.lower_wall_speed(axis);
+            let lower = crate::event::predict::piston_touch_time(
+                rm[axis],
+                vm[axis],
+                self.lower_wall(axis, t),
+                u,
+                Side::High,
+                radius,
+            );
+            let upper = crate::event::predict::wall_touch_time(
+                rm[axis],
+                vm[axis],
+                self.boundaries.upper_wall(axis),
+                Side::Low,
+                radius,
+            );
+            for (wall, delay) in [(2 * axis, lower), (2 * axis + 1, upper)] {
+                if own_wall != Some(wall) && delay.is_some_and(|d| t + d <= until) {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Records a contact that ended at the step at `t`: the exact zero

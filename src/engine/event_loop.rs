@@ -49,6 +49,19 @@ const REBASE_EVENTS_PER_PARTICLE: u64 = 64;
 /// round-off loop instead of spinning [–].
 const MAX_EVENTS_AT_ONE_INSTANT: u64 = 100_000;
 
+/// Delay [s] until two lines first come within `reach` [m] of each other:
+/// zero if they already are (approaching or not), else the touch time.
+/// Margin checks use it: a line inside the reach while receding can still
+/// meet a true path that strays from its line.
+#[inline]
+pub(crate) fn reach_time(d: &Vec3, v: &Vec3, reach: f64) -> Option<f64> {
+    if d.norm_squared() <= reach * reach {
+        Some(0.0)
+    } else {
+        predict::pair_touch_time(d, v, reach)
+    }
+}
+
 /// How contacts are treated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ContactModel {
@@ -158,6 +171,27 @@ pub(crate) struct Cluster {
     pub contacts: Vec<Contact>,
     /// End of the current drift = time of the next sub-step (local clock) [s].
     pub next_step: f64,
+    /// While the clock is before this, no third body can reach the members
+    /// and they skip per-drift predictions (`cluster::try_quiet`) [s].
+    pub quiet_until: f64,
+    /// Largest distance a member can stray from its current line while quiet [m].
+    pub margin: f64,
+    /// Whether a quiet window was already tried for this cluster.
+    pub quiet_tried: bool,
+}
+
+impl Cluster {
+    /// An empty cluster whose drift ends at `next_step` [s], not quiet.
+    pub fn new(next_step: f64) -> Self {
+        Self {
+            members: Vec::new(),
+            contacts: Vec::new(),
+            next_step,
+            quiet_until: f64::NEG_INFINITY,
+            margin: 0.0,
+            quiet_tried: false,
+        }
+    }
 }
 
 /// The event-driven engine. `C` is the calendar design.
@@ -196,6 +230,8 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     same_time_run: u64,
     last_time: f64,
     pub(crate) scratch: super::cluster::Scratch,
+    /// Whether isolated pairs may skip per-drift predictions (default true).
+    pub(crate) quiet_pairs: bool,
 }
 
 impl<C: Calendar> EventEngine<C> {
@@ -251,6 +287,7 @@ impl<C: Calendar> EventEngine<C> {
             same_time_run: 0,
             last_time: f64::NEG_INFINITY,
             scratch: Default::default(),
+            quiet_pairs: true,
         };
         for i in 0..n as u32 {
             engine.predict_all(i, f64::INFINITY)?;
@@ -261,6 +298,14 @@ impl<C: Calendar> EventEngine<C> {
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.pos.len()
+    }
+
+    /// Allows or forbids quiet isolated pairs (`cluster::try_quiet`). Quiet
+    /// pairs only skip predictions that cannot find anything, so both
+    /// settings give the same trajectory bit for bit (tested); false exists
+    /// for that test and for measuring the saving.
+    pub fn set_quiet_pairs(&mut self, allowed: bool) {
+        self.quiet_pairs = allowed;
     }
 
     /// Whether there are no particles.
@@ -330,6 +375,33 @@ impl<C: Calendar> EventEngine<C> {
             self.clusters[c as usize]
                 .as_ref()
                 .map_or(f64::INFINITY, |k| k.next_step)
+        }
+    }
+
+    /// Margin [m] and end of the quiet window [s] of particle `j`'s cluster
+    /// if it is quiet now, else (0, −∞).
+    #[inline]
+    pub(crate) fn quiet_margin(&self, j: u32) -> (f64, f64) {
+        let c = self.member_of[j as usize];
+        if c != NONE {
+            if let Some(cluster) = self.clusters[c as usize].as_ref() {
+                if self.now < cluster.quiet_until {
+                    return (cluster.margin, cluster.quiet_until);
+                }
+            }
+        }
+        (0.0, f64::NEG_INFINITY)
+    }
+
+    /// Ends the quiet window of `j`'s cluster: from its next step on, its
+    /// members predict every drift again.
+    #[inline]
+    pub(crate) fn wake(&mut self, j: u32) {
+        let c = self.member_of[j as usize];
+        if c != NONE {
+            if let Some(cluster) = self.clusters[c as usize].as_mut() {
+                cluster.quiet_until = f64::NEG_INFINITY;
+            }
         }
     }
 
@@ -417,6 +489,14 @@ impl<C: Calendar> EventEngine<C> {
         let rj = self.position_at(j, now);
         let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
         let v = self.vel[j as usize] - self.vel[i as usize];
+        let (margin, quiet_end) = self.quiet_margin(j);
+        if margin > 0.0 {
+            // j is quiet: wake its cluster if i's line can come within reach
+            // of j's true path before the quiet window ends.
+            if reach_time(&d, &v, self.sigma + margin).is_some_and(|delay| now + delay <= quiet_end) {
+                self.wake(j);
+            }
+        }
         if let Some(delay) = predict::pair_touch_time(&d, &v, self.sigma) {
             let t = now + delay;
             if t <= limit && t <= self.line_end(j) {
@@ -684,6 +764,17 @@ impl<C: Calendar> EventEngine<C> {
             self.stats.rejected += 1;
             return Ok(());
         }
+        // A current event is at the touch distance to round-off; anything
+        // else means a prediction survived a change of line (an engine bug).
+        let mismatch = (d.norm() - self.sigma).abs();
+        if mismatch > 1e-9 * self.sigma {
+            return Err(Error::Internal(format!(
+                "pair {i}-{j} touched at distance {:.17e} m instead of 2R = {:.17e} m at t = {:.9e} s",
+                d.norm(),
+                self.sigma,
+                self.time()
+            )));
+        }
         match self.model {
             ContactModel::Hard => {
                 self.stats.pair_touches += 1;
@@ -779,6 +870,7 @@ impl<C: Calendar> EventEngine<C> {
         }
         for cluster in self.clusters.iter_mut().flatten() {
             cluster.next_step -= offset;
+            cluster.quiet_until -= offset;
             for c in &mut cluster.contacts {
                 c.opened -= offset;
                 c.last_kick -= offset;

@@ -47,7 +47,16 @@ impl Boundaries {
         for axis in 0..3 {
             if self.periodic[axis] {
                 let l = self.lengths[axis];
-                d[axis] -= l * (d[axis] / l).round();
+                let x = d[axis];
+                // A branch instead of `round` (a libm call on baseline
+                // x86-64) for the common case of less than 1.5 L.
+                if x.abs() > 0.5 * l {
+                    d[axis] = if x.abs() < 1.5 * l {
+                        x - l.copysign(x)
+                    } else {
+                        x - l * (x / l).round()
+                    };
+                }
             }
         }
         d
