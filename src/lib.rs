@@ -15,10 +15,13 @@
 
 pub mod cli;
 pub mod derived;
+pub mod engine;
 pub mod error;
 pub mod hertz;
 pub mod init;
 pub mod material;
+pub mod neighbour;
+pub mod observe;
 pub mod quadrature;
 pub mod scene;
 pub mod system;

@@ -1,9 +1,11 @@
 //! `softgran run SCENE`: validate, build the initial state, run an engine.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::derived::Derived;
+use crate::engine::driver::RunOptions;
 use crate::error::InputError;
+use crate::observe::writer::write_json_atomic;
 use crate::scene::{Mode, Scene};
 
 /// Arguments of `softgran run`.
@@ -17,6 +19,9 @@ pub struct RunArgs {
     /// Output directory, overriding `output.dir`.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Worker threads (default: one per core); results do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
 }
 
 /// Modes on the command line.
@@ -28,7 +33,7 @@ enum ModeArg {
 }
 
 /// Modes this build can run.
-pub const AVAILABLE_MODES: &[Mode] = &[];
+pub const AVAILABLE_MODES: &[Mode] = &[Mode::Dem];
 
 /// Runs `softgran run`.
 pub fn run(args: RunArgs) -> crate::Result<()> {
@@ -51,25 +56,33 @@ pub fn run(args: RunArgs) -> crate::Result<()> {
     let file = args.scene.scene.display().to_string();
     let derived = Derived::new(&scene);
     let system = crate::init::initial_state(&scene, &derived, &file)?;
-    // Engines plug in here as they land; until then every mode is refused
-    // with a clear message, after the whole input was validated.
-    {
-        let available: Vec<&str> = AVAILABLE_MODES.iter().map(|m| m.name()).collect();
-        return Err(InputError::new(
-            file,
-            "engine.mode",
-            format!(
-                "mode \"{}\" has not landed in this build yet (available: {}); the initial \
-                 state of {} particles was built and validated",
-                scene.engine.mode.name(),
-                if available.is_empty() {
-                    "none".to_string()
-                } else {
-                    available.join(", ")
-                },
-                system.len()
-            ),
-        )
-        .into());
+    let options = RunOptions {
+        threads: args.threads.map(|t| t as usize),
+        progress: true,
+    };
+    if scene.engine.mode == Mode::Dem {
+        let summary = crate::engine::driver::run_dem(&scene, &derived, system, &file, options)?;
+        // Written only now, after a complete run: a failed run leaves nothing half-way.
+        write_json_atomic(Path::new(&scene.output.dir), "summary.json", &summary)?;
+        return Ok(());
     }
+    // Engines plug in here as they land; the others are refused with a
+    // clear message, after the whole input was validated.
+    let available: Vec<&str> = AVAILABLE_MODES.iter().map(|m| m.name()).collect();
+    Err(InputError::new(
+        file,
+        "engine.mode",
+        format!(
+            "mode \"{}\" has not landed in this build yet (available: {}); the initial \
+                 state of {} particles was built and validated",
+            scene.engine.mode.name(),
+            if available.is_empty() {
+                "none".to_string()
+            } else {
+                available.join(", ")
+            },
+            system.len()
+        ),
+    )
+    .into())
 }
