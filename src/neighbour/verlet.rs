@@ -25,9 +25,16 @@ pub fn build(
     offsets.push(0);
     let cutoff2 = cutoff * cutoff;
     let mut stencil = [0u32; 27];
+    // Particles sorted by cell come in runs of one cell: reuse its stencil.
+    let mut stencil_of = usize::MAX;
+    let mut n = 0;
     for i in range {
         let xi = positions[i];
-        let n = grid.stencil(grid.cell_of(i), &mut stencil);
+        let cell = grid.cell_of(i);
+        if cell != stencil_of {
+            n = grid.stencil(cell, &mut stencil);
+            stencil_of = cell;
+        }
         for &cell in &stencil[..n] {
             for &j in grid.members(cell as usize) {
                 if j as usize != i {
