@@ -21,6 +21,8 @@ pub mod event;
 pub mod hertz;
 pub mod init;
 pub mod material;
+pub mod neighbour;
+pub mod observe;
 pub mod plot;
 pub mod quadrature;
 pub mod scene;
