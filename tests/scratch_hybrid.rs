@@ -6,13 +6,16 @@ use softgran::scene::Scene;
 #[ignore]
 fn scratch_bulk() {
     for (nu, tstar) in [(0.1, 1e-4), (0.3, 1e-4), (0.3, 1e-2)] {
-        let text = format!("version = 1\n[box]\nn_particles = 4000\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {tstar}\nseed = 3");
+        let text = format!(
+            "version = 1\n[box]\nn_particles = 4000\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {tstar}\nseed = 3"
+        );
         let scene = Scene::from_toml_str(&text, "s.toml", &[]).unwrap();
         let d = Derived::new(&scene);
         let system = softgran::init::initial_state(&scene, &d, "s.toml").unwrap();
         let m = system.constants.mass;
         let e0 = system.kinetic_energy();
-        let mut engine: EventEngine = EventEngine::new(system, ContactModel::Hybrid { substeps: 50 }).unwrap();
+        let mut engine: EventEngine =
+            EventEngine::new(system, ContactModel::Hybrid { substeps: 50 }).unwrap();
         let start = std::time::Instant::now();
         let tf = d.mean_free_time;
         for k in 1..=20 {
@@ -29,7 +32,23 @@ fn scratch_bulk() {
         let t = engine.time();
         let tf_meas = n * t / (2.0 * pairs);
         let st = engine.statistics().clone();
-        eprintln!("nu {nu} T* {tstar}: wall {wall:.2}s, dE/E {:.2e}, contacts {}, tc {:.4e} (pred {:.4e}), tf {:.4e} (pred {:.4e}), tc/tf {:.4e} eq26 {:.4e}, substeps {}, largest {}, merges {}, rejected {}, T now {:.4e} T0 {:.4e}", (e-e0)/e0, recs.len(), mean_tc, d.contact_time, tf_meas, tf, mean_tc/tf_meas, d.tc_over_tf, st.substeps, st.largest_cluster, st.cluster_merges, st.rejected, s.temperature(), d.temperature);
+        eprintln!(
+            "nu {nu} T* {tstar}: wall {wall:.2}s, dE/E {:.2e}, contacts {}, tc {:.4e} (pred {:.4e}), tf {:.4e} (pred {:.4e}), tc/tf {:.4e} eq26 {:.4e}, substeps {}, largest {}, merges {}, rejected {}, T now {:.4e} T0 {:.4e}",
+            (e - e0) / e0,
+            recs.len(),
+            mean_tc,
+            d.contact_time,
+            tf_meas,
+            tf,
+            mean_tc / tf_meas,
+            d.tc_over_tf,
+            st.substeps,
+            st.largest_cluster,
+            st.cluster_merges,
+            st.rejected,
+            s.temperature(),
+            d.temperature
+        );
         let _ = m;
     }
 }

@@ -396,8 +396,8 @@ impl<C: Calendar> EventEngine<C> {
             }
             let g = g as usize;
             if scratch.omega2[index] > 0.0 {
-                scratch.dt_group[g] =
-                    scratch.dt_group[g].min(STABILITY_GUARD / (n_sub * scratch.omega2[index].sqrt()));
+                scratch.dt_group[g] = scratch.dt_group[g]
+                    .min(STABILITY_GUARD / (n_sub * scratch.omega2[index].sqrt()));
             }
             let speed = self.vel[m as usize].norm();
             if speed > 0.0 {
@@ -450,7 +450,9 @@ impl<C: Calendar> EventEngine<C> {
             }
         }
         for (index, contact) in c.contacts.drain(..).enumerate() {
-            split[self.scratch.contact_group[index] as usize].contacts.push(contact);
+            split[self.scratch.contact_group[index] as usize]
+                .contacts
+                .push(contact);
         }
         let mut installed: Vec<u32> = Vec::with_capacity(groups);
         for (g, mut group) in split.into_iter().enumerate() {
@@ -504,20 +506,37 @@ impl<C: Calendar> EventEngine<C> {
     fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
         let (end, quiet, tried) = {
             let cluster = self.clusters[slot as usize].as_ref().expect("installed");
-            (cluster.next_step, t < cluster.quiet_until, cluster.quiet_tried)
+            (
+                cluster.next_step,
+                t < cluster.quiet_until,
+                cluster.quiet_tried,
+            )
         };
         self.push(Event::system(end, EventKind::ClusterStep { cluster: slot }))?;
         // The members' lines changed at this kick: every event predicted on
         // the old lines (by them or against them) is stale, quiet or not.
-        let members = std::mem::take(&mut self.clusters[slot as usize].as_mut().expect("installed").members);
+        let members = std::mem::take(
+            &mut self.clusters[slot as usize]
+                .as_mut()
+                .expect("installed")
+                .members,
+        );
         for &m in &members {
             self.calendar.invalidate(m);
         }
-        self.clusters[slot as usize].as_mut().expect("installed").members = members;
+        self.clusters[slot as usize]
+            .as_mut()
+            .expect("installed")
+            .members = members;
         if quiet || (!tried && self.try_quiet(slot, t)?) {
             return Ok(());
         }
-        let members = std::mem::take(&mut self.clusters[slot as usize].as_mut().expect("installed").members);
+        let members = std::mem::take(
+            &mut self.clusters[slot as usize]
+                .as_mut()
+                .expect("installed")
+                .members,
+        );
         let mut result = Ok(());
         for &m in &members {
             result = self.predict_all(m, end);
@@ -525,7 +544,10 @@ impl<C: Calendar> EventEngine<C> {
                 break;
             }
         }
-        self.clusters[slot as usize].as_mut().expect("installed").members = members;
+        self.clusters[slot as usize]
+            .as_mut()
+            .expect("installed")
+            .members = members;
         result
     }
 
@@ -553,7 +575,9 @@ impl<C: Calendar> EventEngine<C> {
                 };
             (simple, cluster.contacts.first().cloned())
         };
-        let Some(contact) = contact else { return Ok(false) };
+        let Some(contact) = contact else {
+            return Ok(false);
+        };
         if !simple {
             return Ok(false);
         }
@@ -564,14 +588,18 @@ impl<C: Calendar> EventEngine<C> {
             Partner::Wall(_) => 2.0,
         };
         let margin = 1.05 * factor * contact.impact_speed * (until - t) + 1e-9 * self.sigma;
-        if !(until > t) || margin > self.drift_margin {
+        if until <= t || until.is_nan() || margin > self.drift_margin {
             return Ok(false);
         }
         let own_wall = match contact.partner {
             Partner::Wall(w) => Some(usize::from(w)),
             Partner::Particle(_) => None,
         };
-        let members = self.clusters[slot as usize].as_ref().expect("installed").members.clone();
+        let members = self.clusters[slot as usize]
+            .as_ref()
+            .expect("installed")
+            .members
+            .clone();
         for &m in &members {
             if self.quiet_scan(m, slot, t, until, margin, own_wall) {
                 return Ok(false);

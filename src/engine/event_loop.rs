@@ -493,7 +493,8 @@ impl<C: Calendar> EventEngine<C> {
         if margin > 0.0 {
             // j is quiet: wake its cluster if i's line can come within reach
             // of j's true path before the quiet window ends.
-            if reach_time(&d, &v, self.sigma + margin).is_some_and(|delay| now + delay <= quiet_end) {
+            if reach_time(&d, &v, self.sigma + margin).is_some_and(|delay| now + delay <= quiet_end)
+            {
                 self.wake(j);
             }
         }
