@@ -1,0 +1,112 @@
+//! Shared helpers of the hybrid many-body and invariant tests: hand-built
+//! systems of the default material, and measurements taken only when no
+//! contact is open (all velocities are then exact ballistic ones, so the
+//! kinetic energy carries no half-kick bias).
+#![allow(dead_code)]
+
+use softgran::Vec3;
+use softgran::engine::{ContactModel, ContactRecord, EventEngine};
+use softgran::material::{Material, MaterialConstants};
+use softgran::system::{Boundaries, PistonWall, System};
+
+/// Constants of the default material (R = 0.5 mm, E = 10 MPa).
+pub fn constants() -> MaterialConstants {
+    Material::default().constants()
+}
+
+/// A periodic cube of side `length` [m].
+pub fn periodic(length: f64) -> Boundaries {
+    Boundaries {
+        lengths: [length; 3],
+        periodic: [true; 3],
+        piston: None,
+    }
+}
+
+/// Periodic in x and y, walls on z, the lower z wall a piston at `speed`.
+pub fn piston_box(length: f64, height: f64, speed: f64) -> Boundaries {
+    Boundaries {
+        lengths: [length, length, height],
+        periodic: [true, true, false],
+        piston: Some(PistonWall { axis: 2, speed }),
+    }
+}
+
+/// A system at time zero.
+pub fn system(boundaries: Boundaries, positions: Vec<Vec3>, velocities: Vec<Vec3>) -> System {
+    System {
+        constants: constants(),
+        boundaries,
+        positions,
+        velocities,
+        time: 0.0,
+    }
+}
+
+/// A hybrid engine with `substeps` sub-steps per contact.
+pub fn hybrid(system: System, substeps: u32) -> EventEngine {
+    EventEngine::new(system, ContactModel::Hybrid { substeps }).expect("engine")
+}
+
+/// Kinetic plus elastic energy now [J] (half-kick bias if clusters are open).
+pub fn total_energy(engine: &EventEngine) -> f64 {
+    engine.snapshot().kinetic_energy() + engine.elastic_energy()
+}
+
+/// Runs to `t_min` [s], then on in slices of `slice` [s] until no cluster
+/// is left, at most until `t_max` [s]; returns whether it got quiet.
+pub fn run_until_quiet(engine: &mut EventEngine, t_min: f64, slice: f64, t_max: f64) -> bool {
+    engine.run_until(t_min).expect("run");
+    let mut t = t_min;
+    while engine.live_clusters() > 0 && t < t_max {
+        t = (t + slice).min(t_max);
+        engine.run_until(t).expect("run");
+        engine.check_finite().expect("finite state");
+    }
+    engine.live_clusters() == 0
+}
+
+/// Contacts the whole run produced, sorted by start.
+pub fn sorted_records(engine: &mut EventEngine) -> Vec<ContactRecord> {
+    let mut records = engine.take_records();
+    records.sort_by(|a, b| a.start.total_cmp(&b.start));
+    records
+}
+
+/// Largest component of |Σ v| relative to `scale` [m/s].
+pub fn momentum_error(before: Vec3, after: Vec3, scale: f64) -> f64 {
+    (after - before).amax() / scale
+}
+
+/// Centre-to-centre distance of two particles in a system [m].
+pub fn distance(system: &System, i: usize, j: usize) -> f64 {
+    system
+        .boundaries
+        .minimum_image(system.positions[j] - system.positions[i])
+        .norm()
+}
+
+/// Contact duration of a sphere of mass m on an immovable sphere, normal
+/// speed `speed`: the pair law with μ = m instead of m/2, t_c ∝ μ^{2/5}.
+pub fn duration_on_fixed_sphere(speed: f64) -> f64 {
+    constants().pair.duration(speed) * 2f64.powf(0.4)
+}
+
+/// Least-squares slope of log(error) against log(n) (the order of
+/// convergence is minus this slope), over the points with error > floor.
+pub fn convergence_order(points: &[(f64, f64)], floor: f64) -> Option<f64> {
+    let used: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.1.abs() > floor)
+        .map(|p| (p.0.ln(), p.1.abs().ln()))
+        .collect();
+    if used.len() < 2 {
+        return None;
+    }
+    let n = used.len() as f64;
+    let mx = used.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = used.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = used.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = used.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    Some(-sxy / sxx)
+}
