@@ -133,11 +133,23 @@ fn two_hit_one_at_rest_from_opposite_sides() {
     for rec in &o.records {
         let err = (rec.end - rec.start) / tc - 1.0;
         assert!(err.abs() < 1e-3, "duration error {err:.3e} at n = 200");
-        assert!((rec.start - gap / SPEED).abs() < 1e-9 * tc, "touch at {}", rec.start);
+        assert!(
+            (rec.start - gap / SPEED).abs() < 1e-9 * tc,
+            "touch at {}",
+            rec.start
+        );
         assert_eq!(rec.largest_cluster, 3);
     }
-    assert!((o.velocities[0].x + SPEED).abs() < 1e-5 * SPEED, "{:?}", o.velocities);
-    assert!((o.velocities[2].x - SPEED).abs() < 1e-5 * SPEED, "{:?}", o.velocities);
+    assert!(
+        (o.velocities[0].x + SPEED).abs() < 1e-5 * SPEED,
+        "{:?}",
+        o.velocities
+    );
+    assert!(
+        (o.velocities[2].x - SPEED).abs() < 1e-5 * SPEED,
+        "{:?}",
+        o.velocities
+    );
     assert!(o.velocities[1].norm() < 1e-5 * SPEED, "{:?}", o.velocities);
 }
 
@@ -169,7 +181,11 @@ fn asymmetric_three_body_in_a_line() {
             o.records.len()
         );
         assert!(o.quiet);
-        assert!(o.momentum_error < 1e-12, "momentum {:.3e}", o.momentum_error);
+        assert!(
+            o.momentum_error < 1e-12,
+            "momentum {:.3e}",
+            o.momentum_error
+        );
         assert!(o.min_distance_ratio > 1.0 - 1e-9);
         assert!(o.records.len() >= 2);
         assert!(o.records.iter().any(|rec| rec.largest_cluster == 3));
@@ -217,7 +233,10 @@ fn triangle_converging_on_its_centre() {
     for (k, v) in o.velocities.iter().enumerate() {
         let radial = v.dot(&units[k]);
         assert!((radial / SPEED - 1.0).abs() < 1e-5, "sphere {k}: {v:?}");
-        assert!((v - units[k] * radial).norm() < 1e-9 * SPEED, "sphere {k}: {v:?}");
+        assert!(
+            (v - units[k] * radial).norm() < 1e-9 * SPEED,
+            "sphere {k}: {v:?}"
+        );
     }
     for rec in &o.records {
         assert!((rec.impact_speed / v_n - 1.0).abs() < 1e-12);
@@ -256,7 +275,10 @@ fn tetrahedron_converging_on_its_centre() {
     for (k, v) in o.velocities.iter().enumerate() {
         let radial = v.dot(&units[k]);
         assert!((radial / SPEED - 1.0).abs() < 1e-5, "sphere {k}: {v:?}");
-        assert!((v - units[k] * radial).norm() < 1e-9 * SPEED, "sphere {k}: {v:?}");
+        assert!(
+            (v - units[k] * radial).norm() < 1e-9 * SPEED,
+            "sphere {k}: {v:?}"
+        );
     }
     for rec in &o.records {
         assert_eq!(rec.largest_cluster, 4);
@@ -309,10 +331,17 @@ fn piston_alone_returns_two_u_minus_v_at_second_order() {
                 "piston, v0 = {v0:+.1}: n = {n:3}: v error {err:+.3e}, duration {duration:+.3e}, balance {balance:.1e}"
             );
             assert!(balance.abs() < 1e-12, "wall momentum balance {balance:.3e}");
-            assert!(duration.abs() < 0.2 / f64::from(n), "duration error {duration}");
+            assert!(
+                duration.abs() < 0.2 / f64::from(n),
+                "duration error {duration}"
+            );
             points.push((f64::from(n), err));
         }
-        assert!(points[1].1.abs() < 1e-4, "v error at n = 50: {}", points[1].1);
+        assert!(
+            points[1].1.abs() < 1e-4,
+            "v error at n = 50: {}",
+            points[1].1
+        );
         if let Some(order) = convergence_order(&points, 1e-13) {
             eprintln!("piston, v0 = {v0:+.1}: velocity order {order:.2}");
             assert!(order > 1.8, "order {order}");
@@ -334,7 +363,10 @@ struct Squeeze {
 fn squeeze(substeps: u32, heights: &[f64], speeds: &[f64], t_end: f64) -> Squeeze {
     let c = constants();
     let r = c.radius;
-    let positions = heights.iter().map(|&z| Vec3::new(4.0 * r, 4.0 * r, z)).collect();
+    let positions = heights
+        .iter()
+        .map(|&z| Vec3::new(4.0 * r, 4.0 * r, z))
+        .collect();
     let velocities: Vec<Vec3> = speeds.iter().map(|&v| Vec3::new(0.0, 0.0, v)).collect();
     let frame = |v: &[Vec3]| {
         v.iter()
@@ -343,17 +375,30 @@ fn squeeze(substeps: u32, heights: &[f64], speeds: &[f64], t_end: f64) -> Squeez
     };
     let e0 = frame(&velocities);
     let p0: Vec3 = velocities.iter().sum();
-    let start = system(piston_box(8.0 * r, 200.0 * r, PISTON), positions, velocities);
+    let start = system(
+        piston_box(8.0 * r, 200.0 * r, PISTON),
+        positions,
+        velocities,
+    );
     let mut engine = hybrid(start, substeps);
     engine.run_until(t_end).expect("run");
     engine.check_finite().expect("finite");
     assert_eq!(engine.live_clusters(), 0, "contacts still open");
     let s = engine.snapshot();
-    assert!(s.min_pair_distance_ratio() > 1.0 - 1e-9, "overlap at the end");
+    assert!(
+        s.min_pair_distance_ratio() > 1.0 - 1e-9,
+        "overlap at the end"
+    );
     let piston_z = PISTON * engine.time();
     for p in &s.positions {
-        assert!(p.z - piston_z >= r * (1.0 - 1e-9), "sphere inside the piston");
-        assert!(p.z <= 200.0 * r - r, "sphere reached the top wall: make the box taller");
+        assert!(
+            p.z - piston_z >= r * (1.0 - 1e-9),
+            "sphere inside the piston"
+        );
+        assert!(
+            p.z <= 200.0 * r - r,
+            "sphere reached the top wall: make the box taller"
+        );
     }
     let p1: Vec3 = s.velocities.iter().sum();
     let impulse: f64 = engine.wall_impulse().iter().sum();
@@ -370,9 +415,17 @@ fn check_moving_away(s: &Squeeze) {
     // fast as the one below it (no pending collision).
     let tol = 1e-6 * PISTON;
     for w in s.velocities.windows(2) {
-        assert!(w[1].z >= w[0].z - tol, "approaching pair {:?}", s.velocities);
+        assert!(
+            w[1].z >= w[0].z - tol,
+            "approaching pair {:?}",
+            s.velocities
+        );
     }
-    assert!(s.velocities[0].z >= PISTON - tol, "approaching the piston {:?}", s.velocities);
+    assert!(
+        s.velocities[0].z >= PISTON - tol,
+        "approaching the piston {:?}",
+        s.velocities
+    );
 }
 
 #[test]
@@ -394,10 +447,18 @@ fn particle_squeezed_between_piston_and_neighbour() {
         );
         check_moving_away(&s);
         assert!(s.records >= 2);
-        assert!(s.balance_error.abs() < 1e-12, "balance {:.3e}", s.balance_error);
+        assert!(
+            s.balance_error.abs() < 1e-12,
+            "balance {:.3e}",
+            s.balance_error
+        );
         points.push((f64::from(n), s.frame_energy_error));
     }
-    assert!(points[0].1.abs() < 1e-3, "frame energy at n = 25: {}", points[0].1);
+    assert!(
+        points[0].1.abs() < 1e-3,
+        "frame energy at n = 25: {}",
+        points[0].1
+    );
     let order = convergence_order(&points, 1e-13).unwrap_or(f64::INFINITY);
     eprintln!("squeeze: frame energy order {order:.2}");
     assert!(order > 1.5, "order {order}");
@@ -421,7 +482,11 @@ fn squeeze_with_a_merge_keeps_the_wall_momentum_balance() {
         );
         check_moving_away(&s);
         assert!(s.frame_energy_error.abs() < 1e-3);
-        assert!(s.balance_error.abs() < 1e-12, "balance {:.3e}", s.balance_error);
+        assert!(
+            s.balance_error.abs() < 1e-12,
+            "balance {:.3e}",
+            s.balance_error
+        );
     }
 }
 
@@ -486,11 +551,20 @@ fn check_dense(n_particles: usize, per_particle: u64, substeps: &[u32]) {
             "dense N = {n_particles}: n = {n:3}: dE/E {:+.3e}, |dp|/(m v_rms) {:.1e}, largest cluster {}, {:.2} s",
             d.energy_error, d.momentum_error, d.largest, d.seconds
         );
-        assert!(d.momentum_error < 1e-12 * n_particles as f64, "momentum {:.3e}", d.momentum_error);
+        assert!(
+            d.momentum_error < 1e-12 * n_particles as f64,
+            "momentum {:.3e}",
+            d.momentum_error
+        );
         assert!(d.largest > 10, "largest cluster {}", d.largest);
         points.push((f64::from(n), d.energy_error));
     }
-    assert!(points[0].1.abs() < 2e-2, "energy error at n = {}: {}", substeps[0], points[0].1);
+    assert!(
+        points[0].1.abs() < 2e-2,
+        "energy error at n = {}: {}",
+        substeps[0],
+        points[0].1
+    );
     let order = convergence_order(&points, 1e-12).unwrap_or(f64::INFINITY);
     eprintln!("dense: energy order {order:.2}");
     // The measurement is mid-drift (a percolating system never gets quiet):
@@ -522,7 +596,10 @@ fn grazing(substeps: u32, epsilon: f64) -> (Vec<ContactRecord>, Vec3, Vec3, f64)
     let start = system(
         periodic(40.0 * r),
         vec![p1, p2],
-        vec![Vec3::new(0.5 * SPEED, 0.0, 0.0), Vec3::new(-0.5 * SPEED, 0.0, 0.0)],
+        vec![
+            Vec3::new(0.5 * SPEED, 0.0, 0.0),
+            Vec3::new(-0.5 * SPEED, 0.0, 0.0),
+        ],
     );
     let e0 = start.kinetic_energy();
     let mut engine = hybrid(start, substeps);
@@ -565,7 +642,9 @@ fn grazing_contacts_stay_finite_and_elastic() {
             );
             deflections.push((n, deflection, speed_error, records.len()));
         }
-        eprintln!("grazing ε = {epsilon:.0e}: (n, deflection, |v12| error, contacts) {deflections:?}");
+        eprintln!(
+            "grazing ε = {epsilon:.0e}: (n, deflection, |v12| error, contacts) {deflections:?}"
+        );
         // The deflection at n = 25 is within 5 % of n = 200, or below 1e-8 rad
         // (for ε ≲ 1e-6 the straight line crosses the overlap faster than one
         // sub-step t_c(v_n)/n, so the tiny true deflection, ~1e-9 rad, is lost).
@@ -574,5 +653,52 @@ fn grazing_contacts_stay_finite_and_elastic() {
             (coarse - fine).abs() <= 0.05 * fine.abs() + 1e-8,
             "ε = {epsilon}: deflection {coarse} (n = 25) against {fine} (n = 200)"
         );
+    }
+}
+
+// ------------------------------------------------- small periodic boxes
+
+/// Two spheres on the z axis of a periodic cube of side 5.5 · 2R, the upper
+/// one moving down at 1 m/s towards the lower one (at rest). At t = 0 their
+/// minimum image is the *other* one (through the periodic face), receding,
+/// so a prediction made with the minimum image finds nothing. The grid has
+/// one cell per axis here (CELLS_PER_PARTICLE caps it), so no cell crossing
+/// re-predicts before the spheres meet.
+fn far_image_pair(model: ContactModel) -> (usize, f64) {
+    let r = constants().radius;
+    let sigma = 2.0 * r;
+    let l = 5.5 * sigma;
+    let p0 = Vec3::new(0.5 * l, 0.5 * l, 0.3 * sigma);
+    let p1 = Vec3::new(0.5 * l, 0.5 * l, 0.3 * sigma + 0.5 * l + 0.3 * sigma);
+    let start = system(
+        periodic(l),
+        vec![p0, p1],
+        vec![Vec3::zeros(), Vec3::new(0.0, 0.0, -1.0)],
+    );
+    let mut engine: EventEngine = EventEngine::new(start, model).expect("engine");
+    // Touch after (L/2 + 0.3σ − σ) / v; run a little longer, sampling.
+    let t_touch = 0.5 * l - 0.7 * sigma;
+    let mut closest = f64::INFINITY;
+    for k in 1..=200 {
+        engine
+            .run_until(t_touch * 1.5 * f64::from(k) / 200.0)
+            .expect("run");
+        closest = closest.min(engine.snapshot().min_pair_distance_ratio());
+    }
+    (engine.take_records().len(), closest)
+}
+
+#[test]
+#[ignore = "engine bug: predict_pair uses the minimum image at prediction; with < 4 cells per periodic axis a touch through the other image is missed"]
+fn touch_through_the_far_image_in_a_small_periodic_box() {
+    for model in [ContactModel::Hybrid { substeps: 50 }, ContactModel::Hard] {
+        let (contacts, closest) = far_image_pair(model);
+        eprintln!("{model:?}: contacts {contacts}, closest r/2R {closest:.4}");
+        assert_eq!(contacts, 1, "{model:?}: the head-on touch was missed");
+        if model == ContactModel::Hard {
+            assert!(closest > 1.0 - 1e-9, "hard spheres overlap: {closest}");
+        } else {
+            assert!(closest > 0.8, "overlap beyond the Hertz peak: {closest}");
+        }
     }
 }
