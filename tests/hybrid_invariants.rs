@@ -155,7 +155,6 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
 
     #[test]
-    #[ignore = "engine bug: predict_pair uses the minimum image at prediction; with < 4 cells per periodic axis a touch through the other image is missed"]
     fn hybrid_small_wrapping_systems_keep_their_invariants(
         n in 2usize..=12,
         seed in any::<u64>(),

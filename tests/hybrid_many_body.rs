@@ -465,7 +465,6 @@ fn particle_squeezed_between_piston_and_neighbour() {
 }
 
 #[test]
-#[ignore = "engine bug: cut() takes back the excess opening half-kick of a wall contact from the velocity but not from wall_impulse"]
 fn squeeze_with_a_merge_keeps_the_wall_momentum_balance() {
     // The piston hits A while C hits B from above: two clusters, {A, piston}
     // and {B, C}; then A meets B, a merge that cuts both drifts. The momentum
@@ -689,7 +688,6 @@ fn far_image_pair(model: ContactModel) -> (usize, f64) {
 }
 
 #[test]
-#[ignore = "engine bug: predict_pair uses the minimum image at prediction; with < 4 cells per periodic axis a touch through the other image is missed"]
 fn touch_through_the_far_image_in_a_small_periodic_box() {
     for model in [ContactModel::Hybrid { substeps: 50 }, ContactModel::Hard] {
         let (contacts, closest) = far_image_pair(model);

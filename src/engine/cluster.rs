@@ -35,6 +35,10 @@ use crate::hertz::ContactLaw;
 /// than that (many-body squeezes, a particle pinned against the piston).
 pub const STABILITY_GUARD: f64 = 4.03;
 
+/// A member drifts at most this fraction of the grid's drift margin in one
+/// sub-step (the rest covers the change of speed at the opening kick) [–].
+pub const DRIFT_GUARD: f64 = 0.8;
+
 /// Length of the quiet window of a simple cluster in units of t_c(v_n) [–]:
 /// a little longer than the binary contact itself (oblique contacts are
 /// shorter than t_c(v_n), see `notes/hybrid.md`).
@@ -94,13 +98,32 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    fn contact(&self, a: u32, partner: Partner, impact_speed: f64, size: usize) -> Contact {
+    /// A new contact at `now`. Its sub-step is t_c(v_n)/n_sub, and for a
+    /// pair at most the time 2·2R·v_n/|v₁₂|² the straight relative line takes
+    /// to cross the touch sphere, over n_sub: a grazing contact (v_n → 0 at
+    /// finite |v₁₂|) is then still resolved instead of being crossed in one
+    /// drift.
+    fn contact(
+        &self,
+        a: u32,
+        partner: Partner,
+        impact_speed: f64,
+        relative_speed: f64,
+        size: usize,
+    ) -> Contact {
         let t = self.now;
+        let mut time_scale = self.law(partner).duration(impact_speed);
+        if let Partner::Particle(_) = partner {
+            if relative_speed > 0.0 {
+                time_scale = time_scale
+                    .min(2.0 * self.sigma * impact_speed / (relative_speed * relative_speed));
+            }
+        }
         Contact {
             a,
             partner,
             impact_speed,
-            dt: self.law(partner).duration(impact_speed) / self.substeps(),
+            dt: time_scale / self.substeps(),
             opened: t,
             last_kick: t,
             kick_force: Vec3::zeros(),
@@ -122,12 +145,14 @@ impl<C: Calendar> EventEngine<C> {
     }
 
     /// A touch at `now` between `i` and `partner` with normal approach speed
-    /// `impact_speed` [m/s] opens a contact at exactly zero overlap.
+    /// `impact_speed` [m/s] and relative speed `relative_speed` [m/s] opens a
+    /// contact at exactly zero overlap.
     pub(crate) fn open_contact(
         &mut self,
         i: u32,
         partner: Partner,
         impact_speed: f64,
+        relative_speed: f64,
     ) -> Result<(), Error> {
         let t = self.now;
         let ci = self.member_of[i as usize];
@@ -146,7 +171,7 @@ impl<C: Calendar> EventEngine<C> {
                     self.advance(m, t);
                 }
                 let slot = self.new_cluster(members.clone());
-                let contact = self.contact(i, partner, impact_speed, members.len());
+                let contact = self.contact(i, partner, impact_speed, relative_speed, members.len());
                 for &m in &members {
                     self.member_of[m as usize] = slot;
                 }
@@ -156,7 +181,10 @@ impl<C: Calendar> EventEngine<C> {
                 }
                 self.step_cluster(slot, t)
             }
-            // A member touches a free particle: the particle joins on its own line.
+            // A member touches a free particle: the particle joins on its own
+            // line until the drift ends, unless the rest of the drift is longer
+            // than the new contact's sub-step or than the joiner may drift
+            // without re-binning; then the drift is cut and stepped now.
             (Partner::Particle(j), a, NONE) | (Partner::Particle(j), NONE, a) => {
                 let joiner = if ci == NONE { i } else { j };
                 self.advance(joiner, t);
@@ -167,7 +195,8 @@ impl<C: Calendar> EventEngine<C> {
                     c.members.push(joiner);
                     c.members.len()
                 };
-                let contact = self.contact(i, partner, impact_speed, size);
+                let contact = self.contact(i, partner, impact_speed, relative_speed, size);
+                let contact_dt = contact.dt;
                 self.link(i, partner)?;
                 let end = {
                     let c = self.clusters[a as usize].as_mut().expect("live cluster");
@@ -176,11 +205,21 @@ impl<C: Calendar> EventEngine<C> {
                 };
                 self.stats.largest_cluster = self.stats.largest_cluster.max(size as u64);
                 self.calendar.invalidate(joiner);
+                let rest = end - t;
+                let drift = self.vel[joiner as usize].norm() * rest;
+                if rest > contact_dt || drift > DRIFT_GUARD * self.drift_margin {
+                    self.cut(a, t);
+                    return self.step_cluster(a, t);
+                }
                 self.predict_all(joiner, end)
             }
             // Two members of one cluster, or a member and a wall: one more contact.
-            (Partner::Wall(_), a, _) => self.add_contact(a, i, partner, impact_speed),
-            (Partner::Particle(_), a, b) if a == b => self.add_contact(a, i, partner, impact_speed),
+            (Partner::Wall(_), a, _) => {
+                self.add_contact(a, i, partner, impact_speed, relative_speed)
+            }
+            (Partner::Particle(_), a, b) if a == b => {
+                self.add_contact(a, i, partner, impact_speed, relative_speed)
+            }
             // Members of two clusters: cut both drifts at t, merge, step now.
             (Partner::Particle(_), a, b) => {
                 self.cut(a, t);
@@ -200,7 +239,7 @@ impl<C: Calendar> EventEngine<C> {
                 let size = self.clusters[a as usize]
                     .as_ref()
                     .map_or(0, |c| c.members.len());
-                let contact = self.contact(i, partner, impact_speed, size);
+                let contact = self.contact(i, partner, impact_speed, relative_speed, size);
                 self.link(i, partner)?;
                 if let Some(c) = self.clusters[a as usize].as_mut() {
                     c.contacts.push(contact);
@@ -210,21 +249,34 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
+    /// One more contact inside `cluster` (two members, or a member and a
+    /// wall). If the rest of the drift is longer than its sub-step, the
+    /// drift is cut and the cluster stepped now.
     fn add_contact(
         &mut self,
         cluster: u32,
         i: u32,
         partner: Partner,
         impact_speed: f64,
+        relative_speed: f64,
     ) -> Result<(), Error> {
         let size = self.clusters[cluster as usize]
             .as_ref()
             .map_or(0, |c| c.members.len());
-        let contact = self.contact(i, partner, impact_speed, size);
+        let contact = self.contact(i, partner, impact_speed, relative_speed, size);
+        let contact_dt = contact.dt;
         self.link(i, partner)?;
-        if let Some(c) = self.clusters[cluster as usize].as_mut() {
+        let end = {
+            let c = self.clusters[cluster as usize]
+                .as_mut()
+                .expect("live cluster");
             c.quiet_until = f64::NEG_INFINITY;
             c.contacts.push(contact);
+            c.next_step
+        };
+        if end - self.now > contact_dt {
+            self.cut(cluster, self.now);
+            return self.step_cluster(cluster, self.now);
         }
         Ok(())
     }
@@ -246,9 +298,16 @@ impl<C: Calendar> EventEngine<C> {
             if excess > 0.0 {
                 let dv = contact.kick_force * (0.5 * excess * inverse_mass);
                 self.vel[contact.a as usize] -= dv;
-                if let Partner::Particle(b) = contact.partner {
-                    self.vel[b as usize] += dv;
-                    self.virial -= contact.kick_virial * 0.5 * excess;
+                match contact.partner {
+                    Partner::Particle(b) => {
+                        self.vel[b as usize] += dv;
+                        self.virial -= contact.kick_virial * 0.5 * excess;
+                    }
+                    // The inverse of the wall bookkeeping of `step_cluster`.
+                    Partner::Wall(w) => {
+                        self.wall_impulse[usize::from(w)] +=
+                            self.constants.mass * dv[usize::from(w / 2)];
+                    }
                 }
             }
         }
@@ -399,9 +458,11 @@ impl<C: Calendar> EventEngine<C> {
                 scratch.dt_group[g] = scratch.dt_group[g]
                     .min(STABILITY_GUARD / (n_sub * scratch.omega2[index].sqrt()));
             }
+            // Pre-kick speed; the factor leaves room for the opening kick.
             let speed = self.vel[m as usize].norm();
             if speed > 0.0 {
-                scratch.dt_group[g] = scratch.dt_group[g].min(self.drift_margin / speed);
+                scratch.dt_group[g] =
+                    scratch.dt_group[g].min(DRIFT_GUARD * self.drift_margin / speed);
             }
         }
         // Kicks: closing (weight t − last_kick) and opening (weight dt) together.
@@ -529,6 +590,7 @@ impl<C: Calendar> EventEngine<C> {
             .expect("installed")
             .members = members;
         if quiet || (!tried && self.try_quiet(slot, t)?) {
+            self.stats.quiet_steps += 1;
             return Ok(());
         }
         let members = std::mem::take(
@@ -608,6 +670,7 @@ impl<C: Calendar> EventEngine<C> {
         let cluster = self.clusters[slot as usize].as_mut().expect("installed");
         cluster.quiet_until = until;
         cluster.margin = margin;
+        self.stats.quiet_clusters += 1;
         Ok(true)
     }
 
@@ -642,13 +705,15 @@ impl<C: Calendar> EventEngine<C> {
             let d = self.boundaries.minimum_image(rj - rm);
             let v = self.vel[j as usize] - vm;
             let reach = self.sigma + margin + extra;
-            if let Some(delay) = super::event_loop::reach_time(&d, &v, reach) {
-                let limit = until.min(self.line_end(j).max(window_end));
-                if t + delay <= limit {
-                    candidate = true;
-                    self.wake(j);
-                    break;
-                }
+            let limit = until.min(self.line_end(j).max(window_end));
+            let mut images = [d; 8];
+            let count = self.images(&d, &mut images);
+            if images[..count].iter().any(|d| {
+                super::event_loop::reach_time(d, &v, reach).is_some_and(|delay| t + delay <= limit)
+            }) {
+                candidate = true;
+                self.wake(j);
+                break;
             }
         }
         self.scratch.neighbours = found;

@@ -91,6 +91,13 @@ pub struct EventStatistics {
     pub clusters_formed: u64,
     /// Cluster merges (a touch between members of two clusters).
     pub cluster_merges: u64,
+    /// Clusters that went quiet (isolated pairs or wall contacts that skip
+    /// per-drift predictions, `cluster::try_quiet`).
+    pub quiet_clusters: u64,
+    /// Sub-steps of quiet clusters (no predictions).
+    pub quiet_steps: u64,
+    /// Quiet clusters woken by an approaching third body.
+    pub quiet_woken: u64,
     /// Largest cluster seen [particles].
     pub largest_cluster: u64,
     /// Popped events whose re-check failed (receding pair, dissolved cluster).
@@ -101,6 +108,8 @@ pub struct EventStatistics {
     pub rebases: u64,
     /// Events predicted and stored.
     pub predictions: u64,
+    /// Pair predictions computed (stored or not).
+    pub pair_checks: u64,
     /// Seconds spent in the event loop [s].
     pub loop_seconds: f64,
 }
@@ -232,6 +241,8 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) scratch: super::cluster::Scratch,
     /// Whether isolated pairs may skip per-drift predictions (default true).
     pub(crate) quiet_pairs: bool,
+    /// Periodic axes with fewer than 4 cells (two images to try).
+    pub(crate) small_axes: [bool; 3],
 }
 
 impl<C: Calendar> EventEngine<C> {
@@ -246,9 +257,17 @@ impl<C: Calendar> EventEngine<C> {
         let sigma = 2.0 * system.constants.radius;
         let drift_margin = match model {
             ContactModel::Hard => 0.0,
-            ContactModel::Hybrid { .. } => 0.05 * sigma,
+            ContactModel::Hybrid { .. } => 0.1 * sigma,
         };
         let mut grid = Grid::new(&system.boundaries, n, sigma + 2.0 * drift_margin);
+        // Cells wider than asked (dilute boxes) leave more room to drift.
+        let drift_margin = match model {
+            ContactModel::Hard => 0.0,
+            ContactModel::Hybrid { .. } => {
+                let narrowest = grid.width.iter().copied().fold(f64::INFINITY, f64::min);
+                drift_margin.max(0.5 * (narrowest - sigma))
+            }
+        };
         let mut pos = system.positions;
         for (i, p) in pos.iter_mut().enumerate() {
             system.boundaries.wrap(p);
@@ -288,7 +307,10 @@ impl<C: Calendar> EventEngine<C> {
             last_time: f64::NEG_INFINITY,
             scratch: Default::default(),
             quiet_pairs: true,
+            small_axes: [false; 3],
         };
+        engine.small_axes =
+            std::array::from_fn(|a| engine.boundaries.periodic[a] && engine.grid.cells[a] < 4);
         for i in 0..n as u32 {
             engine.predict_all(i, f64::INFINITY)?;
         }
@@ -400,6 +422,9 @@ impl<C: Calendar> EventEngine<C> {
         let c = self.member_of[j as usize];
         if c != NONE {
             if let Some(cluster) = self.clusters[c as usize].as_mut() {
+                if cluster.quiet_until > f64::NEG_INFINITY {
+                    self.stats.quiet_woken += 1;
+                }
                 cluster.quiet_until = f64::NEG_INFINITY;
             }
         }
@@ -485,20 +510,30 @@ impl<C: Calendar> EventEngine<C> {
     /// Pair touch of `i` (state at `now`) with `j`, owned by `i`.
     #[inline]
     pub(crate) fn predict_pair(&mut self, i: u32, j: u32, limit: f64) -> Result<(), Error> {
+        self.stats.pair_checks += 1;
         let now = self.now;
         let rj = self.position_at(j, now);
         let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
         let v = self.vel[j as usize] - self.vel[i as usize];
+        let mut images = [d; 8];
+        let count = self.images(&d, &mut images);
         let (margin, quiet_end) = self.quiet_margin(j);
         if margin > 0.0 {
             // j is quiet: wake its cluster if i's line can come within reach
             // of j's true path before the quiet window ends.
-            if reach_time(&d, &v, self.sigma + margin).is_some_and(|delay| now + delay <= quiet_end)
+            let reach = self.sigma + margin;
+            if images[..count]
+                .iter()
+                .any(|d| reach_time(d, &v, reach).is_some_and(|delay| now + delay <= quiet_end))
             {
                 self.wake(j);
             }
         }
-        if let Some(delay) = predict::pair_touch_time(&d, &v, self.sigma) {
+        let delay = images[..count]
+            .iter()
+            .filter_map(|d| predict::pair_touch_time(d, &v, self.sigma))
+            .fold(f64::INFINITY, f64::min);
+        if delay.is_finite() {
             let t = now + delay;
             if t <= limit && t <= self.line_end(j) {
                 if self.member_of[i as usize] != NONE
@@ -513,6 +548,30 @@ impl<C: Calendar> EventEngine<C> {
             }
         }
         Ok(())
+    }
+
+    /// The periodic images of a minimum-imaged separation `d` that can touch
+    /// before the next re-prediction: `d` itself, and on a periodic axis
+    /// with fewer than 4 cells (where a particle can travel half a box
+    /// between two cell crossings) also the other image along that axis.
+    /// Returns how many of `out` are filled (1 in any box of ≥ 4 cells per
+    /// periodic axis).
+    #[inline]
+    pub(crate) fn images(&self, d: &Vec3, out: &mut [Vec3; 8]) -> usize {
+        out[0] = *d;
+        let mut count = 1;
+        for axis in 0..3 {
+            if self.small_axes[axis] {
+                let l = self.boundaries.lengths[axis];
+                for k in 0..count {
+                    let mut other = out[k];
+                    other[axis] -= l.copysign(other[axis]);
+                    out[count + k] = other;
+                }
+                count *= 2;
+            }
+        }
+        count
     }
 
     /// Wall and piston touches of `i` (state at `now`) up to `limit`.
@@ -806,7 +865,7 @@ impl<C: Calendar> EventEngine<C> {
                 }
                 self.stats.pair_touches += 1;
                 let impact_speed = -approach / d.norm();
-                self.open_contact(i, Partner::Particle(j), impact_speed)
+                self.open_contact(i, Partner::Particle(j), impact_speed, v.norm())
             }
         }
     }
@@ -851,7 +910,9 @@ impl<C: Calendar> EventEngine<C> {
                 self.calendar.invalidate(i);
                 self.predict_all(i, f64::INFINITY)
             }
-            ContactModel::Hybrid { .. } => self.open_contact(i, Partner::Wall(wall), v.abs()),
+            ContactModel::Hybrid { .. } => {
+                self.open_contact(i, Partner::Wall(wall), v.abs(), v.abs())
+            }
         }
     }
 
