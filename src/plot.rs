@@ -234,7 +234,10 @@ impl Chart {
         let y = self
             .y_range
             .unwrap_or_else(|| self.fit(|p| p.1, self.y_scale));
-        let root = BitMapBackend::new(path, self.size).into_drawing_area();
+        // Drawn into a temporary file beside the target, then renamed, so an
+        // interrupted run leaves the figure either complete or absent.
+        let partial = path.with_extension("partial.png");
+        let root = BitMapBackend::new(&partial, self.size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
         let result = match (self.x_scale, self.y_scale) {
             (Scale::Linear, Scale::Linear) => self.draw(&root, x.0..x.1, y.0..y.1),
@@ -245,7 +248,9 @@ impl Chart {
             }
         };
         result.map_err(fail)?;
-        root.present().map_err(|e| fail(e.to_string()))
+        root.present().map_err(|e| fail(e.to_string()))?;
+        drop(root);
+        std::fs::rename(&partial, path).map_err(|e| fail(e.to_string()))
     }
 
     fn draw<X, Y>(
@@ -341,7 +346,7 @@ impl Chart {
 }
 
 /// Writes a CSV file with a header line and one row per record (`rows` of
-/// equal length to `header`), creating the parent directory.
+/// equal length to `header`), creating the parent directory. Atomic.
 pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<f64>]) -> crate::Result<()> {
     let io = |source: std::io::Error| crate::Error::Io {
         path: path.to_path_buf(),
@@ -357,7 +362,10 @@ pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<f64>]) -> crate::Resu
         text.push_str(&line.join(","));
         text.push('\n');
     }
-    std::fs::write(path, text).map_err(io)
+    // Write then rename: the file is complete or absent.
+    let partial = path.with_extension("partial");
+    std::fs::write(&partial, text).map_err(io)?;
+    std::fs::rename(&partial, path).map_err(io)
 }
 
 #[cfg(test)]

@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 
 use crate::derived::Derived;
 use crate::engine::driver::RunOptions;
-use crate::error::InputError;
 use crate::observe::writer::write_json_atomic;
 use crate::scene::{Mode, Scene};
 
@@ -31,9 +30,6 @@ enum ModeArg {
     Dem,
     Hard,
 }
-
-/// Modes this build can run.
-pub const AVAILABLE_MODES: &[Mode] = &[Mode::Dem];
 
 /// Runs `softgran run`.
 pub fn run(args: RunArgs) -> crate::Result<()> {
@@ -66,23 +62,13 @@ pub fn run(args: RunArgs) -> crate::Result<()> {
         write_json_atomic(Path::new(&scene.output.dir), "summary.json", &summary)?;
         return Ok(());
     }
-    // Engines plug in here as they land; the others are refused with a
-    // clear message, after the whole input was validated.
-    let available: Vec<&str> = AVAILABLE_MODES.iter().map(|m| m.name()).collect();
-    Err(InputError::new(
-        file,
-        "engine.mode",
-        format!(
-            "mode \"{}\" has not landed in this build yet (available: {}); the initial \
-                 state of {} particles was built and validated",
-            scene.engine.mode.name(),
-            if available.is_empty() {
-                "none".to_string()
-            } else {
-                available.join(", ")
-            },
-            system.len()
-        ),
-    )
-    .into())
+    let system = if crate::init::needs_melting(&scene) {
+        crate::engine::event_driver::melt(system, crate::engine::event_driver::MELT_COLLISIONS)?
+    } else {
+        system
+    };
+    let summary = crate::engine::event_driver::run_event(&scene, &derived, system, &file)?;
+    // Written only now, after a complete run: a failed run leaves nothing half-way.
+    write_json_atomic(Path::new(&scene.output.dir), "summary.json", &summary)?;
+    Ok(())
 }

@@ -364,7 +364,11 @@ impl<C: Calendar> EventEngine<C> {
                     (wall_velocity - velocity_a).dot(&normal)
                 }
             };
-            if overlap <= 0.0 && rate >= 0.0 {
+            // A contact opened at this very instant (δ = 0 by construction)
+            // cannot end before its first drift: the velocities it sees may
+            // have just been changed by a cut, and ending it here would let
+            // the same touch be found again at the same instant, forever.
+            if overlap <= 0.0 && rate >= 0.0 && contact.opened < t {
                 let contact = c.contacts.swap_remove(k);
                 self.end_contact(&contact, distance, rate, t);
                 continue;
@@ -567,9 +571,11 @@ impl<C: Calendar> EventEngine<C> {
     fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
         let (end, quiet, tried) = {
             let cluster = self.clusters[slot as usize].as_ref().expect("installed");
+            // Quiet only if the whole coming drift lies inside the window:
+            // the guarantee says nothing about what follows it.
             (
                 cluster.next_step,
-                t < cluster.quiet_until,
+                cluster.next_step <= cluster.quiet_until,
                 cluster.quiet_tried,
             )
         };
@@ -650,7 +656,11 @@ impl<C: Calendar> EventEngine<C> {
             Partner::Wall(_) => 2.0,
         };
         let margin = 1.05 * factor * contact.impact_speed * (until - t) + 1e-9 * self.sigma;
-        if until <= t || until.is_nan() || margin > self.drift_margin {
+        let drift_end = self.clusters[slot as usize]
+            .as_ref()
+            .expect("installed")
+            .next_step;
+        if drift_end > until || until.is_nan() || margin > self.drift_margin {
             return Ok(false);
         }
         let own_wall = match contact.partner {

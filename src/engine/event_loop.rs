@@ -361,6 +361,44 @@ impl<C: Calendar> EventEngine<C> {
         self.wall_impulse
     }
 
+    /// The box.
+    pub fn boundaries(&self) -> &Boundaries {
+        &self.boundaries
+    }
+
+    /// Scales the peculiar velocities so that the granular temperature is
+    /// `target` [m² s⁻²] now (LAMMPS's `velocity scale`). Every particle is
+    /// moved to the current time on its line first, and everything is
+    /// re-predicted, since every line changes; quiet clusters wake up.
+    pub fn rescale_temperature(&mut self, target: f64) -> Result<(), Error> {
+        let now = self.now;
+        for i in 0..self.len() as u32 {
+            self.advance(i, now);
+        }
+        let measured = crate::units::granular_temperature(&self.vel);
+        if !(measured > 0.0 && target.is_finite() && target > 0.0) {
+            return Err(Error::Internal(format!(
+                "cannot rescale a temperature of {measured:e} m^2/s^2 to {target:e} m^2/s^2"
+            )));
+        }
+        let mean = self.vel.iter().sum::<Vec3>() / self.len() as f64;
+        let factor = (target / measured).sqrt();
+        for v in &mut self.vel {
+            *v = mean + (*v - mean) * factor;
+        }
+        for cluster in self.clusters.iter_mut().flatten() {
+            cluster.quiet_until = f64::NEG_INFINITY;
+        }
+        for i in 0..self.len() as u32 {
+            self.calendar.invalidate(i);
+        }
+        for i in 0..self.len() as u32 {
+            let limit = self.line_end(i);
+            self.predict_all(i, limit)?;
+        }
+        Ok(())
+    }
+
     /// Takes the contact records finished since the last call.
     pub fn take_records(&mut self) -> Vec<ContactRecord> {
         std::mem::take(&mut self.records)

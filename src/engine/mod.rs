@@ -12,6 +12,7 @@
 pub mod cluster;
 pub mod dem;
 pub mod driver;
+pub mod event_driver;
 pub mod event_loop;
 pub mod grid;
 
