@@ -1,0 +1,400 @@
+//! `cargo run --release --example event_speed`: speed and memory of the
+//! event-driven engine in hard mode, against the published event-driven MD
+//! figures of Smallenburg (2022), Eur. Phys. J. E 45, 22 (best of three
+//! variants, one core, N = 32 000 and 97 556).
+//!
+//! For every (N, ν) the scene is built, melted (lattice, ν = 0.45) or
+//! equilibrated (random placement) by `--melt` collisions per particle
+//! (untimed), then `--measure` collisions per particle are timed, for both
+//! calendar designs in the same process (so their ratio is not spoiled by the
+//! load of a shared machine). Each (N, ν) runs in a child process of its
+//! own, so that its peak RSS (`VmHWM` of `/proc/self/status`) is its own.
+//!
+//! Printed per row: collisions/s, events/s by kind (`statistics()`),
+//! predictions per collision, the fraction of predictions that the calendar
+//! dropped as stale, memory per particle, the fraction of the timed wall
+//! time the thread was on a CPU (`/proc/thread-self/schedstat`; below 1 the
+//! machine was shared), and the ratio to the published figure.
+//!
+//! Memory, two ways: `heap B/N` is the peak of live heap bytes from a
+//! counting global allocator while the engine exists, minus the live bytes
+//! before it was built (exact, and unaffected by memory the allocator kept
+//! from an earlier engine); `HWM B/N` is the rise of `VmHWM` over `VmRSS`
+//! just before the build (reset with `/proc/self/clear_refs`), which is
+//! exact for the first calendar of a process and can undercount the second
+//! (pages freed by the first engine are reused). `HWM MB` is the process's
+//! whole peak RSS, the figure to set against the published 15–65 MB.
+//!
+//! Options: `--sizes 32000,97556`, `--densities 0.1,0.3,0.45`,
+//! `--melt K` (collisions per particle, default 10), `--measure K`
+//! (collisions per particle timed, default 6), `--calendars lazy,minima`.
+//! `--hybrid` instead measures hybrid mode (n_sub = 50) against hard mode on
+//! the same scene (ν = 0.1, T* = 1e-8 and 1e-4, `--sizes`, one process per
+//! T*), as cost per particle per mean free time and per contact.
+//!
+//! Speed is measured and reported, never asserted.
+
+use std::alloc::{GlobalAlloc, Layout};
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use softgran::derived::Derived;
+use softgran::engine::{ContactModel, EventEngine, EventStatistics};
+use softgran::event::{Calendar, LazyHeap, ParticleMinima};
+use softgran::scene::Scene;
+use softgran::system::System;
+
+/// Global allocator that counts live and peak heap bytes.
+struct Counting;
+
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the
+// counters are only statistics.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: same contract as the caller's.
+        let p = unsafe { std::alloc::System.alloc(layout) };
+        if !p.is_null() {
+            let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+            PEAK.fetch_max(live, Ordering::Relaxed);
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.dealloc(ptr, layout) };
+        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: same contract as the caller's.
+        let p = unsafe { std::alloc::System.realloc(ptr, layout, new_size) };
+        if !p.is_null() {
+            if new_size >= layout.size() {
+                let grow = new_size - layout.size();
+                let live = LIVE.fetch_add(grow, Ordering::Relaxed) + grow;
+                PEAK.fetch_max(live, Ordering::Relaxed);
+            } else {
+                LIVE.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
+            }
+        }
+        p
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Published collisions/s, Smallenburg (2022), best of three variants.
+fn published(n: usize, nu: f64) -> Option<f64> {
+    let table = [
+        (32_000, 0.1, 6.5e5),
+        (32_000, 0.3, 5.3e5),
+        (32_000, 0.45, 7.9e5),
+        (97_556, 0.1, 3.5e5),
+        (97_556, 0.3, 4.3e5),
+        (97_556, 0.45, 6.9e5),
+    ];
+    table
+        .iter()
+        .find(|(m, v, _)| *m == n && (v - nu).abs() < 1e-9)
+        .map(|t| t.2)
+}
+
+/// A `kB` field of `/proc/self/status` [bytes].
+fn status_bytes(field: &str) -> u64 {
+    let text = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    text.lines()
+        .find_map(|l| l.strip_prefix(field))
+        .and_then(|rest| {
+            rest.trim()
+                .trim_end_matches("kB")
+                .trim()
+                .parse::<u64>()
+                .ok()
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Resets `VmHWM` to the current RSS (Linux ≥ 4.0); false if refused.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// Nanoseconds this thread has spent on a CPU.
+fn on_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_default()
+}
+
+fn scene(n: usize, nu: f64, mode: &str, t_star: f64) -> (Scene, Derived, System) {
+    let placement = if nu > 0.36 { "lattice" } else { "random" };
+    let text = format!(
+        "version = 1\n[box]\nn_particles = {n}\nvolume_fraction = {nu}\n[initial]\nplacement = \"{placement}\"\ntemperature_star = {t_star:e}\nseed = 11\n[engine]\nmode = \"{mode}\""
+    );
+    let scene = Scene::from_toml_str(&text, "bench.toml", &[]).expect("scene");
+    let derived = Derived::new(&scene);
+    let system = softgran::init::initial_state(&scene, &derived, "bench.toml").expect("state");
+    (scene, derived, system)
+}
+
+/// Runs `collisions` pair touches in chunks, dropping the contact records
+/// (an observer would take them), and returns (wall s, on-CPU s).
+fn timed_collisions<C: Calendar>(engine: &mut EventEngine<C>, collisions: u64) -> (f64, f64) {
+    const CHUNK: u64 = 50_000;
+    let cpu0 = on_cpu_ns();
+    let start = Instant::now();
+    let mut left = collisions;
+    while left > 0 {
+        let k = left.min(CHUNK);
+        engine.run_pair_touches(k).expect("run");
+        drop(engine.take_records());
+        left -= k;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    (wall, (on_cpu_ns() - cpu0) as f64 * 1e-9)
+}
+
+fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
+    EventStatistics {
+        pair_touches: b.pair_touches - a.pair_touches,
+        wall_touches: b.wall_touches - a.wall_touches,
+        piston_touches: b.piston_touches - a.piston_touches,
+        cell_crossings: b.cell_crossings - a.cell_crossings,
+        substeps: b.substeps - a.substeps,
+        clusters_formed: b.clusters_formed - a.clusters_formed,
+        cluster_merges: b.cluster_merges - a.cluster_merges,
+        largest_cluster: b.largest_cluster,
+        rejected: b.rejected - a.rejected,
+        longest_same_time_run: b.longest_same_time_run,
+        rebases: b.rebases - a.rebases,
+        predictions: b.predictions - a.predictions,
+        loop_seconds: b.loop_seconds - a.loop_seconds,
+    }
+}
+
+/// One calendar on one scene: prints a row, returns collisions/s.
+fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measure: u64) -> f64 {
+    let n = system.len();
+    let heap_before = LIVE.load(Ordering::Relaxed);
+    PEAK.store(heap_before, Ordering::Relaxed);
+    let reset = reset_peak_rss();
+    let rss_before = status_bytes("VmRSS:");
+    let build = Instant::now();
+    let mut engine: EventEngine<C> =
+        EventEngine::new(system.clone(), ContactModel::Hard).expect("engine");
+    let build_s = build.elapsed().as_secs_f64();
+    engine.run_pair_touches(melt * n as u64 / 2).expect("melt");
+    drop(engine.take_records());
+    let s0 = engine.statistics().clone();
+    let stale0 = engine.stale_dropped();
+    let (wall, cpu) = timed_collisions(&mut engine, measure * n as u64 / 2);
+    let d = delta(&s0, engine.statistics());
+    let stale = engine.stale_dropped() - stale0;
+    let heap_peak = PEAK.load(Ordering::Relaxed) - heap_before;
+    let hwm = status_bytes("VmHWM:");
+    let hwm_rise = hwm.saturating_sub(rss_before);
+    drop(engine);
+    let rate = d.pair_touches as f64 / wall;
+    let per = |x: u64| x as f64 / wall;
+    let target = published(n, nu);
+    println!(
+        "| {n} | {nu} | {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.2} | {:.1} | {:.3} | {:.0} | {} | {:.0} | {:.2} | {:.2} | {} |",
+        rate,
+        per(d.events() + d.rejected),
+        per(d.cell_crossings),
+        per(d.rejected),
+        d.cell_crossings as f64 / d.pair_touches as f64,
+        d.predictions as f64 / d.pair_touches as f64,
+        stale as f64 / d.predictions as f64,
+        heap_peak as f64 / n as f64,
+        if reset {
+            format!("{:.0}", hwm_rise as f64 / n as f64)
+        } else {
+            "n/a".into()
+        },
+        hwm as f64 / 1048576.0,
+        cpu / wall,
+        build_s,
+        target.map_or("–".into(), |t| format!("{:.2}", rate / t)),
+    );
+    rate
+}
+
+fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String]) {
+    let (_, _, system) = scene(n, nu, "hard", 1e-4);
+    eprintln!("# N = {n}, nu = {nu}: load average {}", load_average());
+    let mut rates = Vec::new();
+    for c in calendars {
+        let rate = match c.as_str() {
+            "lazy" => hard_row::<LazyHeap>("LazyHeap", &system, nu, melt, measure),
+            "minima" => hard_row::<ParticleMinima>("ParticleMinima", &system, nu, melt, measure),
+            other => panic!("unknown calendar {other}"),
+        };
+        rates.push((c.clone(), rate));
+    }
+    if let [(a, ra), (b, rb)] = rates.as_slice() {
+        eprintln!("# N = {n}, nu = {nu}: {a}/{b} speed ratio {:.2}", ra / rb);
+    }
+}
+
+/// Hybrid (n_sub = 50) and hard mode on one scene, advanced by `span` mean
+/// free times each after `warm` untimed ones.
+fn run_hybrid(n: usize, t_star: f64, warm: f64, span: f64) {
+    let nu = 0.1;
+    let (_, derived, system) = scene(n, nu, "hybrid", t_star);
+    let t_f = derived.mean_free_time;
+    eprintln!(
+        "# hybrid N = {n}, nu = {nu}, T* = {t_star:e}: t_c/t_f = {:.3e}, load average {}",
+        derived.tc_over_tf,
+        load_average()
+    );
+    let mut hard_cost = f64::NAN;
+    for model in [ContactModel::Hard, ContactModel::Hybrid { substeps: 50 }] {
+        let mut engine: EventEngine = EventEngine::new(system.clone(), model).expect("engine");
+        engine.run_until(engine.time() + warm * t_f).expect("warm");
+        drop(engine.take_records());
+        let s0 = engine.statistics().clone();
+        let t0 = engine.time();
+        let cpu0 = on_cpu_ns();
+        let start = Instant::now();
+        let steps = (span * 4.0).ceil().max(1.0) as usize;
+        for k in 1..=steps {
+            engine
+                .run_until(t0 + span * t_f * k as f64 / steps as f64)
+                .expect("run");
+            drop(engine.take_records());
+        }
+        let wall = start.elapsed().as_secs_f64();
+        let cpu = (on_cpu_ns() - cpu0) as f64 * 1e-9;
+        let d = delta(&s0, engine.statistics());
+        let per_particle_tf = wall / (n as f64 * span);
+        let name = match model {
+            ContactModel::Hard => "hard",
+            ContactModel::Hybrid { .. } => "hybrid n_sub=50",
+        };
+        if model == ContactModel::Hard {
+            hard_cost = per_particle_tf;
+        }
+        println!(
+            "| {n} | {t_star:e} | {name} | {:.1} | {:.3} | {:.2} | {:.1} | {:.2} | {:.1} | {} | {:.2} | {:.2} |",
+            per_particle_tf * 1e9,
+            wall / d.pair_touches as f64 * 1e6,
+            2.0 * d.pair_touches as f64 / (n as f64 * span),
+            d.substeps as f64 / d.pair_touches as f64,
+            d.predictions as f64 / d.pair_touches as f64,
+            d.clusters_formed as f64 / d.pair_touches as f64 * 100.0,
+            d.largest_cluster,
+            per_particle_tf / hard_cost,
+            cpu / wall,
+        );
+    }
+}
+
+fn list<T: std::str::FromStr>(text: &str) -> Vec<T> {
+    text.split(',')
+        .map(|x| x.trim().parse().ok().expect("bad list"))
+        .collect()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mut sizes = vec![32_000usize, 97_556];
+    let mut densities = vec![0.1, 0.3, 0.45];
+    let mut t_stars = vec![1e-8, 1e-4];
+    let mut melt = 10u64;
+    let mut measure = 6u64;
+    let mut calendars: Vec<String> = vec!["lazy".into(), "minima".into()];
+    let mut child = false;
+    let mut hybrid = false;
+    let mut k = 1;
+    while k < args.len() {
+        let value = || args.get(k + 1).cloned().expect("option value");
+        match args[k].as_str() {
+            "--sizes" => sizes = list(&value()),
+            "--densities" => densities = list(&value()),
+            "--t-stars" => t_stars = list(&value()),
+            "--melt" => melt = value().parse().expect("--melt"),
+            "--measure" => measure = value().parse().expect("--measure"),
+            "--calendars" => calendars = list(&value()),
+            "--child" => {
+                child = true;
+                k -= 1;
+            }
+            "--hybrid" => {
+                hybrid = true;
+                k -= 1;
+            }
+            other => panic!("unknown option {other}"),
+        }
+        k += 2;
+    }
+    if child {
+        if hybrid {
+            run_hybrid(sizes[0], t_stars[0], 2.0, 4.0);
+        } else {
+            run_scene(sizes[0], densities[0], melt, measure, &calendars);
+        }
+        return;
+    }
+    let exe = std::env::current_exe().expect("current exe");
+    let spawn = |extra: Vec<String>| {
+        let status = Command::new(&exe)
+            .args(extra)
+            .status()
+            .expect("child process");
+        assert!(status.success(), "child failed: {status}");
+    };
+    if hybrid {
+        println!(
+            "| N | T* | mode | ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | largest cluster | cost / hard | on-CPU |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for &n in &sizes {
+            for &t in &t_stars {
+                spawn(vec![
+                    "--child".into(),
+                    "--hybrid".into(),
+                    "--sizes".into(),
+                    n.to_string(),
+                    "--t-stars".into(),
+                    format!("{t:e}"),
+                ]);
+            }
+        }
+        return;
+    }
+    println!(
+        "| N | ν | calendar | collisions/s | events/s (all popped current) | cell crossings/s | rejected/s | cell crossings per collision | predictions per collision | stale / prediction | heap B/N | HWM B/N | HWM MB | on-CPU | build s | / published |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for &n in &sizes {
+        for &nu in &densities {
+            spawn(vec![
+                "--child".into(),
+                "--sizes".into(),
+                n.to_string(),
+                "--densities".into(),
+                nu.to_string(),
+                "--melt".into(),
+                melt.to_string(),
+                "--measure".into(),
+                measure.to_string(),
+                "--calendars".into(),
+                calendars.join(","),
+            ]);
+        }
+    }
+}
