@@ -28,6 +28,8 @@
 //! Options: `--sizes 32000,97556`, `--densities 0.1,0.3,0.45`,
 //! `--melt K` (collisions per particle, default 10), `--measure K`
 //! (collisions per particle timed, default 6), `--calendars lazy,minima`.
+//! `--sort-by-cell` renumbers the particles in cell order before the build
+//! (memory-locality experiment, `notes/event_speed.md`).
 //! `--hybrid` instead measures hybrid mode (n_sub = 50) against hard mode on
 //! the same scene (ν = 0.1, T* = 1e-8 and 1e-4, `--sizes`, one process per
 //! T*), as cost per particle per mean free time and per contact.
@@ -233,8 +235,30 @@ fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measur
     rate
 }
 
-fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String]) {
-    let (_, _, system) = scene(n, nu, "hard", 1e-4);
+/// Renumbers the particles in the order of σ-wide cells (x-major), so that
+/// particles close in space are close in memory (a locality experiment
+/// made outside the engine; ids carry no meaning in these scenes).
+fn sort_by_cell(system: &mut System) {
+    let sigma = 2.0 * system.constants.radius;
+    let l = system.boundaries.lengths;
+    let cells: [u64; 3] = std::array::from_fn(|a| ((l[a] / sigma).floor() as u64).max(1));
+    let key = |p: &softgran::Vec3| {
+        let c: [u64; 3] = std::array::from_fn(|a| {
+            ((p[a].rem_euclid(l[a]) / l[a] * cells[a] as f64) as u64).min(cells[a] - 1)
+        });
+        (c[0] * cells[1] + c[1]) * cells[2] + c[2]
+    };
+    let mut order: Vec<usize> = (0..system.len()).collect();
+    order.sort_by_key(|&i| key(&system.positions[i]));
+    system.positions = order.iter().map(|&i| system.positions[i]).collect();
+    system.velocities = order.iter().map(|&i| system.velocities[i]).collect();
+}
+
+fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], sort: bool) {
+    let (_, _, mut system) = scene(n, nu, "hard", 1e-4);
+    if sort {
+        sort_by_cell(&mut system);
+    }
     eprintln!("# N = {n}, nu = {nu}: load average {}", load_average());
     let mut rates = Vec::new();
     for c in calendars {
@@ -319,6 +343,7 @@ fn main() {
     let mut calendars: Vec<String> = vec!["lazy".into(), "minima".into()];
     let mut child = false;
     let mut hybrid = false;
+    let mut sort = false;
     let mut k = 1;
     while k < args.len() {
         let value = || args.get(k + 1).cloned().expect("option value");
@@ -337,6 +362,10 @@ fn main() {
                 hybrid = true;
                 k -= 1;
             }
+            "--sort-by-cell" => {
+                sort = true;
+                k -= 1;
+            }
             other => panic!("unknown option {other}"),
         }
         k += 2;
@@ -345,7 +374,7 @@ fn main() {
         if hybrid {
             run_hybrid(sizes[0], t_stars[0], 2.0, 4.0);
         } else {
-            run_scene(sizes[0], densities[0], melt, measure, &calendars);
+            run_scene(sizes[0], densities[0], melt, measure, &calendars, sort);
         }
         return;
     }
@@ -382,19 +411,28 @@ fn main() {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for &n in &sizes {
         for &nu in &densities {
-            spawn(vec![
-                "--child".into(),
-                "--sizes".into(),
-                n.to_string(),
-                "--densities".into(),
-                nu.to_string(),
-                "--melt".into(),
-                melt.to_string(),
-                "--measure".into(),
-                measure.to_string(),
-                "--calendars".into(),
-                calendars.join(","),
-            ]);
+            let mut extra = Vec::new();
+            if sort {
+                extra.push("--sort-by-cell".to_string());
+            }
+            spawn(
+                vec![
+                    "--child".into(),
+                    "--sizes".into(),
+                    n.to_string(),
+                    "--densities".into(),
+                    nu.to_string(),
+                    "--melt".into(),
+                    melt.to_string(),
+                    "--measure".into(),
+                    measure.to_string(),
+                    "--calendars".into(),
+                    calendars.join(","),
+                ]
+                .into_iter()
+                .chain(extra)
+                .collect(),
+            );
         }
     }
 }
