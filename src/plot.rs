@@ -277,6 +277,8 @@ impl Chart {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
+            .x_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| tick_label(*v))
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 16))
             .light_line_style(RGBColor(235, 235, 235))
@@ -389,5 +391,30 @@ mod tests {
         // A chart into a missing directory is an error, not a panic.
         let bad = dir.path().join("missing/c.png");
         assert!(Chart::new("t", "x", "y").write_png(&bad).is_err());
+    }
+}
+
+/// A short tick label: plain decimals in [1e-3, 1e4), else scientific with
+/// at most three significant digits (log axes otherwise print values such as
+/// 9.999999999e-6).
+pub fn tick_label(value: f64) -> String {
+    if value == 0.0 {
+        return "0".to_string();
+    }
+    let magnitude = value.abs();
+    if (1e-3..1e4).contains(&magnitude) {
+        let text = format!("{value:.4}");
+        let text = text.trim_end_matches('0').trim_end_matches('.');
+        text.to_string()
+    } else {
+        let text = format!("{value:.2e}");
+        // 1.00e-6 -> 1e-6, 2.50e-5 -> 2.5e-5
+        match text.split_once('e') {
+            Some((mantissa, exponent)) => {
+                let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+                format!("{mantissa}e{exponent}")
+            }
+            None => text,
+        }
     }
 }
