@@ -370,30 +370,6 @@ pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<f64>]) -> crate::Resu
     std::fs::rename(&partial, path).map_err(io)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn font_registers_and_a_chart_is_written() {
-        assert!(register_fonts());
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("c.png");
-        Chart::new("test", "x", "y")
-            .log_x()
-            .series(Series::line("a", vec![(1.0, 1.0), (10.0, 2.0)]))
-            .series(Series::dashed("b", vec![(1.0, 2.0), (10.0, 1.0)]))
-            .series(Series::points("c", vec![(3.0, 1.5)]).with_errors(vec![0.2]))
-            .write_png(&path)
-            .unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        assert_eq!(&bytes[1..4], b"PNG");
-        // A chart into a missing directory is an error, not a panic.
-        let bad = dir.path().join("missing/c.png");
-        assert!(Chart::new("t", "x", "y").write_png(&bad).is_err());
-    }
-}
-
 /// A short tick label: plain decimals in [1e-3, 1e4), else scientific with
 /// at most three significant digits (log axes otherwise print values such as
 /// 9.999999999e-6).
@@ -416,5 +392,38 @@ pub fn tick_label(value: f64) -> String {
             }
             None => text,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn font_registers_and_a_chart_is_written() {
+        assert!(register_fonts());
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.png");
+        Chart::new("test", "x", "y")
+            .log_x()
+            .series(Series::line("a", vec![(1.0, 1.0), (10.0, 2.0)]))
+            .series(Series::dashed("b", vec![(1.0, 2.0), (10.0, 1.0)]))
+            .series(Series::points("c", vec![(3.0, 1.5)]).with_errors(vec![0.2]))
+            .write_png(&path)
+            .unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        // A chart into a missing directory is an error, not a panic.
+        let bad = dir.path().join("missing/c.png");
+        assert!(Chart::new("t", "x", "y").write_png(&bad).is_err());
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(super::tick_label(9.999999999999999e-6), "1e-5");
+        assert_eq!(super::tick_label(2.5e-5), "2.5e-5");
+        assert_eq!(super::tick_label(0.001), "0.001");
+        assert_eq!(super::tick_label(12.0), "12");
+        assert_eq!(super::tick_label(0.0), "0");
     }
 }
