@@ -137,7 +137,7 @@ fn measure(scene: &Scene, file: &str) -> softgran::Result<(EventSummaryLike, f64
             } else {
                 system
             };
-            EventSummaryLike::from(&run_event(scene, &derived, system, file)?)
+            EventSummaryLike::from(&run_event(scene, &derived, system, file, None)?)
         }
     };
     Ok((summary, clock.elapsed().as_secs_f64()))

@@ -285,8 +285,17 @@ impl Default for Run {
 pub struct Output {
     /// Output directory (created if missing). Default `"results/run"`.
     pub dir: String,
-    /// Sampling interval of the time series. Default `{ free_times = 1 }`.
+    /// Sampling interval of the time series, profiles and trajectory
+    /// frames. Default `{ free_times = 1 }`.
     pub sample_every: Span,
+    /// Write an extended-XYZ frame (readable by OVITO) at every sample into
+    /// `dir/trajectory/`. Default false.
+    pub trajectory: bool,
+    /// Axis of the slab profiles (bins of 4R): volume fraction, mean
+    /// velocity and granular temperature per bin. Default: the piston axis
+    /// if there is a piston, else no profiles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile_axis: Option<Axis>,
 }
 
 impl Default for Output {
@@ -294,6 +303,8 @@ impl Default for Output {
         Self {
             dir: "results/run".into(),
             sample_every: Span::FreeTimes(1.0),
+            trajectory: false,
+            profile_axis: None,
         }
     }
 }

@@ -33,7 +33,7 @@ fn contact_time_matches_the_flux_average_and_eq26() {
     let scene = Scene::from_toml_str("version = 1", "contact_time.toml", &overrides).unwrap();
     let d = Derived::new(&scene);
     let system = softgran::init::initial_state(&scene, &d, "contact_time.toml").unwrap();
-    let s = run_event(&scene, &d, system, "contact_time.toml").unwrap();
+    let s = run_event(&scene, &d, system, "contact_time.toml", None).unwrap();
     let head_on =
         softgran::theory::contact_time::flux_averaged_contact_time(&d.constants, s.temperature);
     // Control variate: the closed-form flux average of t_c(v_n) plus the
@@ -73,8 +73,8 @@ fn same_seed_same_summary() {
         let scene = Scene::from_toml_str("version = 1", "seed.toml", &overrides).unwrap();
         let d = Derived::new(&scene);
         let system = softgran::init::initial_state(&scene, &d, "seed.toml").unwrap();
-        let mut s =
-            serde_json::to_value(run_event(&scene, &d, system, "seed.toml").unwrap()).unwrap();
+        let mut s = serde_json::to_value(run_event(&scene, &d, system, "seed.toml", None).unwrap())
+            .unwrap();
         // Wall-clock quantities are the only ones allowed to differ.
         s["wall_seconds"] = serde_json::Value::Null;
         s["statistics"]["loop_seconds"] = serde_json::Value::Null;

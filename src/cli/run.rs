@@ -67,7 +67,13 @@ pub fn run(args: RunArgs) -> crate::Result<()> {
     } else {
         system
     };
-    let summary = crate::engine::event_driver::run_event(&scene, &derived, system, &file)?;
+    let summary = crate::engine::event_driver::run_event(
+        &scene,
+        &derived,
+        system,
+        &file,
+        Some(Path::new(&scene.output.dir)),
+    )?;
     // Written only now, after a complete run: a failed run leaves nothing half-way.
     write_json_atomic(Path::new(&scene.output.dir), "summary.json", &summary)?;
     Ok(())

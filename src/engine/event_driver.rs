@@ -26,6 +26,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::event_loop::{ContactModel, ContactRecord, EventEngine, EventStatistics};
+use super::event_output::Outputs;
 use crate::derived::Derived;
 use crate::error::InputError;
 use crate::scene::{Mode, Scene, Span};
@@ -172,11 +173,16 @@ pub fn melt(system: System, collisions_per_particle: f64) -> Result<System> {
 }
 
 /// Runs a validated scene in `hard` or `hybrid` mode from `system`.
+///
+/// With `output` = Some(dir), `manifest.json`, `timeseries.csv`,
+/// `profiles.csv` and trajectory frames are written there while it runs
+/// (`engine::event_output`); the summary is returned, not written.
 pub fn run_event(
     scene: &Scene,
     derived: &Derived,
     system: System,
     file: &str,
+    output: Option<&std::path::Path>,
 ) -> Result<EventSummary> {
     let model = match scene.engine.mode {
         Mode::Hard => ContactModel::Hard,
@@ -208,6 +214,10 @@ pub fn run_event(
     let mass = derived.mass;
     let n = derived.n_particles as f64;
     let mut engine: EventEngine = EventEngine::new(system, model)?;
+    let mut outputs = match output {
+        Some(dir) => Some(Outputs::start(dir, scene, derived, file, engine.time())?),
+        None => None,
+    };
     let progress = progress_bar(
         ((equilibrate + duration) / derived.mean_free_time.max(f64::MIN_POSITIVE)).ceil() as u64,
     );
@@ -219,7 +229,7 @@ pub fn run_event(
     let t_eq = engine.time() + equilibrate;
     while engine.time() < t_eq {
         let next = (engine.time() + derived.mean_free_time).min(t_eq);
-        engine.run_until(next)?;
+        Outputs::run_to(&mut outputs, &mut engine, next, 0)?;
         engine.check_finite()?;
         tick(&engine);
     }
@@ -233,8 +243,11 @@ pub fn run_event(
             engine.rescale_temperature(derived.temperature)?;
             rescales += 1;
             let settle = engine.time() + 2.0 * derived.mean_free_time;
-            engine.run_until(settle)?;
+            Outputs::run_to(&mut outputs, &mut engine, settle, 0)?;
         }
+    }
+    if let Some(o) = &outputs {
+        o.flush()?;
     }
     engine.take_records();
 
@@ -253,7 +266,7 @@ pub fn run_event(
         let virial_start = engine.virial();
         for k in 1..=SAMPLES_PER_BLOCK {
             let t = block_start + block_time * k as f64 / SAMPLES_PER_BLOCK as f64;
-            engine.run_until(t)?;
+            Outputs::run_to(&mut outputs, &mut engine, t, 1)?;
             let s = engine.snapshot();
             block.temperature += s.temperature();
             block.elastic += engine.elastic_energy();
@@ -272,6 +285,9 @@ pub fn run_event(
             tick(&engine);
         }
         engine.check_finite()?;
+        if let Some(o) = &outputs {
+            o.flush()?;
+        }
         block.virial = engine.virial() - virial_start;
         block.duration = block_time;
     }
@@ -319,7 +335,12 @@ pub fn run_event(
     let eq26 = crate::theory::contact_time::ratios(nu, t_star);
     let stats = engine.statistics().clone();
     let momentum = end_system.momentum();
-    let scale = energy_start.abs().max(f64::MIN_POSITIVE);
+    // Relative to the larger of the energies involved (a start at rest has
+    // none until the piston works on it).
+    let scale = energy_start
+        .abs()
+        .max((energy_end + piston_work(&engine)).abs())
+        .max(f64::MIN_POSITIVE);
     Ok(EventSummary {
         mode: scene.engine.mode.name(),
         version: env!("CARGO_PKG_VERSION"),

@@ -14,6 +14,7 @@ pub mod dem;
 pub mod driver;
 pub mod event_driver;
 pub mod event_loop;
+pub mod event_output;
 pub mod grid;
 
 pub use event_loop::{ContactModel, ContactRecord, EventEngine, EventStatistics};

@@ -11,13 +11,19 @@ use crate::{Error, Result};
 /// flushed to disk, then renamed over the target (rename is atomic within a
 /// file system).
 pub fn write_json_atomic(dir: &Path, name: &str, value: &impl serde::Serialize) -> Result<()> {
+    let text =
+        serde_json::to_string_pretty(value).map_err(|e| Error::Internal(e.to_string()))? + "\n";
+    write_text_atomic(dir, name, &text)
+}
+
+/// Writes `text` to `dir/name` atomically (temporary file, flush, rename),
+/// creating `dir` if missing.
+pub fn write_text_atomic(dir: &Path, name: &str, text: &str) -> Result<()> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| Error::Io { path, source }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let text =
-        serde_json::to_string_pretty(value).map_err(|e| Error::Internal(e.to_string()))? + "\n";
     let target = dir.join(name);
     let temp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
