@@ -86,12 +86,16 @@ fn run(start: &System, substeps: u32, t_run: f64) -> Run {
     }
 }
 
-/// |ΔE|/E allowed for `contacts` contacts at `substeps` sub-steps: 4e-4 per
-/// contact at n = 20, ∝ n⁻² (an oblique binary contact at ε = 1 − b/2R = 0.1
-/// and n = 25 loses 1.05e-4; the worst single contact seen here, 5.4e-5 at
-/// n = 30, is at 0.5 of this bound).
+/// |ΔE|/E allowed for `contacts` contacts at `substeps` sub-steps: 8e-4 per
+/// contact at n = 20, ∝ n⁻². Derivation: a scan of 200 impact parameters
+/// b ∈ (0, 2R) of a binary contact at 2 m/s on the paper's material at
+/// n = 20 puts the worst relative energy error at 6.45e-4 (b = 1.135 R; head-on
+/// and grazing contacts are far better); 8e-4 adds 25 % for the weak speed
+/// dependence of the oblique error. (An earlier bound of 4e-4, set from the
+/// worst case sampled here, was below that worst case and failed on a random
+/// oblique impact at 4.3e-4.)
 fn energy_bound(contacts: usize, substeps: u32) -> f64 {
-    4e-4 * (20.0 / f64::from(substeps)).powi(2) * contacts.max(1) as f64
+    8e-4 * (20.0 / f64::from(substeps)).powi(2) * contacts.max(1) as f64
 }
 
 const V_MAX: f64 = 2.0;
@@ -187,4 +191,23 @@ fn energy_error_shrinks_with_substeps_on_a_fixed_random_system() {
     let order = convergence_order(&points, 1e-13).unwrap_or(f64::INFINITY);
     eprintln!("random 12: energy order {order:.2}");
     assert!(order > 1.5, "order {order}");
+}
+
+/// Regression (found by the wrapping proptest): two particles in a periodic
+/// box 3.26 diameters wide, one grid cell per axis. Between two cell
+/// crossings the pair moved by more than one box length, so the touch came
+/// through an image two box lengths away, which the engine did not try; the
+/// pair was found 30 % inside each other. Images ±L and ±2L are now tried
+/// on axes with fewer than 4 cells (`EventEngine::for_each_image`).
+#[test]
+fn two_particles_in_a_one_cell_box() {
+    let start = random_system(
+        2,
+        3.2577203574139606,
+        3.2577203574139606,
+        V_MAX,
+        15887191539124020243,
+    );
+    let t_run = 2.0 * start.boundaries.lengths[0] / V_MAX;
+    check_invariants(&start, 20, t_run).unwrap();
 }

@@ -716,11 +716,12 @@ impl<C: Calendar> EventEngine<C> {
             let v = self.vel[j as usize] - vm;
             let reach = self.sigma + margin + extra;
             let limit = until.min(self.line_end(j).max(window_end));
-            let mut images = [d; 8];
-            let count = self.images(&d, &mut images);
-            if images[..count].iter().any(|d| {
-                super::event_loop::reach_time(d, &v, reach).is_some_and(|delay| t + delay <= limit)
-            }) {
+            let mut near = false;
+            self.for_each_image(&d, |d| {
+                near |= super::event_loop::reach_time(d, &v, reach)
+                    .is_some_and(|delay| t + delay <= limit);
+            });
+            if near {
                 candidate = true;
                 self.wake(j);
                 break;

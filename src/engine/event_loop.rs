@@ -553,24 +553,25 @@ impl<C: Calendar> EventEngine<C> {
         let rj = self.position_at(j, now);
         let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
         let v = self.vel[j as usize] - self.vel[i as usize];
-        let mut images = [d; 8];
-        let count = self.images(&d, &mut images);
         let (margin, quiet_end) = self.quiet_margin(j);
         if margin > 0.0 {
             // j is quiet: wake its cluster if i's line can come within reach
             // of j's true path before the quiet window ends.
             let reach = self.sigma + margin;
-            if images[..count]
-                .iter()
-                .any(|d| reach_time(d, &v, reach).is_some_and(|delay| now + delay <= quiet_end))
-            {
+            let mut near = false;
+            self.for_each_image(&d, |d| {
+                near |= reach_time(d, &v, reach).is_some_and(|delay| now + delay <= quiet_end);
+            });
+            if near {
                 self.wake(j);
             }
         }
-        let delay = images[..count]
-            .iter()
-            .filter_map(|d| predict::pair_touch_time(d, &v, self.sigma))
-            .fold(f64::INFINITY, f64::min);
+        let mut delay = f64::INFINITY;
+        self.for_each_image(&d, |d| {
+            if let Some(x) = predict::pair_touch_time(d, &v, self.sigma) {
+                delay = delay.min(x);
+            }
+        });
         if delay.is_finite() {
             let t = now + delay;
             if t <= limit && t <= self.line_end(j) {
@@ -588,28 +589,32 @@ impl<C: Calendar> EventEngine<C> {
         Ok(())
     }
 
-    /// The periodic images of a minimum-imaged separation `d` that can touch
-    /// before the next re-prediction: `d` itself, and on a periodic axis
-    /// with fewer than 4 cells (where a particle can travel half a box
-    /// between two cell crossings) also the other image along that axis.
-    /// Returns how many of `out` are filled (1 in any box of ≥ 4 cells per
-    /// periodic axis).
+    /// Calls `f` for every periodic image of a minimum-imaged separation `d`
+    /// that can touch before the next re-prediction: `d` itself in any box
+    /// with at least 4 cells per periodic axis; on a periodic axis with
+    /// fewer cells, where the pair can move by up to two cell widths (two box
+    /// lengths for a single cell) between two cell crossings, also the
+    /// images shifted by ±L and ±2L along that axis.
     #[inline]
-    pub(crate) fn images(&self, d: &Vec3, out: &mut [Vec3; 8]) -> usize {
-        out[0] = *d;
-        let mut count = 1;
-        for axis in 0..3 {
-            if self.small_axes[axis] {
-                let l = self.boundaries.lengths[axis];
-                for k in 0..count {
-                    let mut other = out[k];
-                    other[axis] -= l.copysign(other[axis]);
-                    out[count + k] = other;
+    pub(crate) fn for_each_image(&self, d: &Vec3, mut f: impl FnMut(&Vec3)) {
+        if !self.small_axes.iter().any(|&s| s) {
+            f(d);
+            return;
+        }
+        let shifts = |a: usize| if self.small_axes[a] { -2i32..=2 } else { 0..=0 };
+        for kx in shifts(0) {
+            for ky in shifts(1) {
+                for kz in shifts(2) {
+                    let l = self.boundaries.lengths;
+                    let image = Vec3::new(
+                        d.x + f64::from(kx) * l[0],
+                        d.y + f64::from(ky) * l[1],
+                        d.z + f64::from(kz) * l[2],
+                    );
+                    f(&image);
                 }
-                count *= 2;
             }
         }
-        count
     }
 
     /// Wall and piston touches of `i` (state at `now`) up to `limit`.
