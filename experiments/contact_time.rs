@@ -181,7 +181,7 @@ fn main() {
     // Every job is independent: run them in parallel, cheapest last so the
     // two cores stay busy to the end.
     let clock = Instant::now();
-    let bar = progress(jobs.len() as u64);
+    let bar = softgran::engine::event_driver::progress_bar(jobs.len() as u64, "state points");
     let mut points: Vec<Point> = jobs
         .par_iter()
         .map(|&(nu, t_star, mode)| {
@@ -230,21 +230,6 @@ fn main() {
         "wrote {}/contact_time.csv, tc_over_tf.png, durations.png",
         args.out.display()
     );
-}
-
-fn progress(len: u64) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(len);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "[{elapsed_precise}] {bar:40} {pos}/{len} state points",
-        ) {
-            bar.set_style(style);
-        }
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    }
 }
 
 fn print_table(points: &[Point]) {

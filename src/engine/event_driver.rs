@@ -220,6 +220,7 @@ pub fn run_event(
     };
     let progress = progress_bar(
         ((equilibrate + duration) / derived.mean_free_time.max(f64::MIN_POSITIVE)).ceil() as u64,
+        "free times",
     );
     let tick = |engine: &EventEngine| {
         progress.set_position((engine.time() / derived.mean_free_time) as u64);
@@ -430,14 +431,16 @@ fn piston_work<C: crate::event::Calendar>(engine: &EventEngine<C>) -> f64 {
     }
 }
 
-/// A progress bar in free times, drawn only when stderr is a terminal.
-fn progress_bar(free_times: u64) -> indicatif::ProgressBar {
+/// A progress bar of `len` steps counted in `unit` (e.g. "free times"),
+/// drawn only when stderr is a terminal.
+pub fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
     if std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(free_times);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} free times (eta {eta})",
-        ) {
+        let bar = indicatif::ProgressBar::new(len);
+        let template = format!(
+            "{{spinner}} [{{elapsed_precise}}] {{bar:40}} {{pos}}/{{len}} {unit} (eta {{eta}})"
+        );
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
             bar.set_style(style);
         }
         bar
