@@ -23,6 +23,15 @@
 //! (Fig. 3's DEM points) to 1e-2, N = 4000, longer runs. Random placement up
 //! to ν = 0.36, a melted FCC lattice above.
 //!
+//! Table columns: z ± standard error over blocks, the theory z at the
+//! measured T*, z/th, dz/m_z = (z_theory − z)/m_z with m_z the theory's
+//! expected overestimate of z from its low-density error (sheet §9 caveat 3,
+//! [`known_theory_error`]); ψ ± error, theory ψ, dpsi/th = (ψ − 3/2)/(ψ_theory
+//! − 3/2) next to R_psi, the same ratio exact/theory in the limit ν → 0
+//! (sheet §7.4); then the paper protocol: T*_final, ψ_paper, theory at
+//! T*_final, dpsi/th, and the run's relative energy drift (ψ_paper carries
+//! it in full, the time average does not).
+//!
 //! Writes `results/eos/` (or `--out DIR`): `eos.csv` (one row per run),
 //! `z.png` and `psi.png`. Files are written atomically.
 
@@ -103,14 +112,44 @@ fn z_klm(nu: f64) -> f64 {
     (1.0 + nu + nu * nu - 2.0 / 3.0 * nu.powi(3) * (1.0 + nu)) / (1.0 - nu).powi(3)
 }
 
-/// Exact low-density slope of ψ (sheet §7.4): (ψ − 3/2)/ν → B_ψ(T*) =
-/// 12 ∫₀¹ (u/T*) e^{−u/T*} s² ds, u = (1−s)^{5/2}. With 1 − s = y² the
-/// integrand 24 y (1−y²)² (y⁵/T*) e^{−y⁵/T*} is analytic in y.
-fn dilute_psi_slope(t_star: f64) -> f64 {
-    softgran::quadrature::GaussLegendre::order24().integrate_composite(0.0, 1.0, 200, |y| {
-        let u = y.powi(5) / t_star;
-        24.0 * y * (1.0 - y * y).powi(2) * u * (-u).exp()
-    })
+/// ∫₀¹ f(s, u) ds with u = (1−s)^{5/2}, over 1 − s = y² so that the
+/// Hertz kernels (functions of u = y⁵) are analytic in y.
+fn over_s(f: impl Fn(f64, f64) -> f64) -> f64 {
+    softgran::quadrature::GaussLegendre::order24()
+        .integrate_composite(0.0, 1.0, 200, |y| 2.0 * y * f(1.0 - y * y, y.powi(5)))
+}
+
+/// Exact low-density slopes (sheet §7.4) (B_z, B_ψ) [–]: (z − 1)/ν →
+/// 12∫₀¹(1 − e^{−u/T*}) s² ds and (ψ − 3/2)/ν → 12∫₀¹(u/T*) e^{−u/T*} s² ds.
+fn exact_dilute_slopes(t_star: f64) -> (f64, f64) {
+    (
+        over_s(|s, u| 12.0 * (1.0 - (-u / t_star).exp()) * s * s),
+        over_s(|s, u| 12.0 * (u / t_star) * (-u / t_star).exp() * s * s),
+    )
+}
+
+/// The theory's low-density slopes (B_z, B_ψ) [–]: (z−1)/ν and (ψ−3/2)/ν at
+/// ν = 1e-6 and 2e-6, extrapolated linearly to ν = 0 (removes the third-virial term).
+fn theory_dilute_slopes(t_star: f64) -> (f64, f64) {
+    let slopes = |nu: f64| {
+        let (z, psi) = theory(nu, t_star);
+        ((z - 1.0) / nu, (psi - 1.5) / nu)
+    };
+    let (a, b) = (slopes(1e-6), slopes(2e-6));
+    (2.0 * a.0 - b.0, 2.0 * a.1 - b.1)
+}
+
+/// The theory's known low-density error carried to ν (sheet §9 caveat 3):
+/// R_ψ = B_ψ / B_ψ,theory, the factor by which the theory's ψ − 3/2 is too
+/// small as ν → 0, and m_z = ν g_PY(ν) (B_z,theory − B_z), the estimated
+/// overestimate of z (the dilute deficit scaled by the PY contact value).
+fn known_theory_error(nu: f64, t_star: f64) -> (f64, f64) {
+    let (bz, bpsi) = exact_dilute_slopes(t_star);
+    let (tz, tpsi) = theory_dilute_slopes(t_star);
+    (
+        bpsi / tpsi,
+        nu * hard_sphere::contact_value_py(nu) * (tz - bz),
+    )
 }
 
 fn scene_for(
@@ -260,16 +299,17 @@ fn print_tables(points: &[Point]) {
         "Hybrid: direct time averages (rescaled to T*0), and the paper's psi protocol (no rescale)"
     );
     println!(
-        "{:>5} {:>9} {:>17} {:>8} {:>7} {:>17} {:>7} {:>8} {:>8} {:>9} {:>17} {:>7} {:>7} {:>9}",
+        "{:>5} {:>9} {:>17} {:>8} {:>7} {:>6} {:>17} {:>7} {:>7} {:>6} {:>9} {:>17} {:>7} {:>7} {:>9}",
         "nu",
         "T*",
         "z",
         "theory",
         "z/th",
+        "dz/m_z",
         "psi",
         "theory",
         "dpsi/th",
-        "dpsi/dil",
+        "R_psi",
         "T*final",
         "psi_paper",
         "theory",
@@ -279,7 +319,7 @@ fn print_tables(points: &[Point]) {
     for p in points.iter().filter(|p| p.kind == Kind::Direct) {
         let s = &p.summary;
         let (z_th, psi_th) = theory(p.nu, s.t_star);
-        let dilute = p.nu * dilute_psi_slope(s.t_star);
+        let (r_psi, m_z) = known_theory_error(p.nu, s.t_star);
         let paper = points
             .iter()
             .find(|q| q.kind == Kind::Paper && q.nu == p.nu && q.target_t_star == p.target_t_star);
@@ -299,18 +339,19 @@ fn print_tables(points: &[Point]) {
             None => String::new(),
         };
         println!(
-            "{:>5} {:>9.3e} {:>8.4} ± {:>6.4} {:>8.4} {:>7.4} {:>8.5} ± {:>6.5} {:>7.5} {:>8.3} {:>8.3} {}",
+            "{:>5} {:>9.3e} {:>8.4} ± {:>6.4} {:>8.4} {:>7.4} {:>6.2} {:>8.5} ± {:>6.5} {:>7.5} {:>7.3} {:>6.3} {}",
             p.nu,
             s.t_star,
             s.z,
             s.z_stderr,
             z_th,
             s.z / z_th,
+            (z_th - s.z) / m_z,
             s.psi,
             s.psi_stderr,
             psi_th,
             (s.psi - 1.5) / (psi_th - 1.5),
-            (s.psi - 1.5) / dilute,
+            r_psi,
             paper_text
         );
     }
@@ -361,7 +402,9 @@ fn write_outputs(out: &Path, points: &[Point], t_stars: &[f64]) -> softgran::Res
                     f64::NAN
                 },
                 psi_th_initial,
-                p.nu * dilute_psi_slope(s.t_star),
+                p.nu * exact_dilute_slopes(s.t_star).1,
+                known_theory_error(p.nu, s.t_star).0,
+                known_theory_error(p.nu, s.t_star).1,
                 z_klm(p.nu),
                 hard_sphere::compressibility_factor(p.nu),
                 s.energy_relative_drift,
@@ -387,7 +430,9 @@ fn write_outputs(out: &Path, points: &[Point], t_stars: &[f64]) -> softgran::Res
             "psi_theory",
             "psi_paper",
             "psi_theory_at_target_t_star",
-            "psi_dilute_exact",
+            "psi_minus_1.5_dilute_exact",
+            "r_psi_dilute_exact_over_theory",
+            "m_z_estimated_theory_z_excess",
             "z_hard_sphere_klm",
             "z0_eq15",
             "energy_relative_drift",
