@@ -14,12 +14,15 @@
 //!   value g(ν); 0.039 here, 1.8 % of z), within 3σ + m_z/2. The factor 1/2
 //!   is the uncertainty of carrying the dilute deficit to ν = 0.2: in the
 //!   quick table of `notes/equation_of_state.md` the measured
-//!   z_theory − z at T* = 1e-3 is 0.6–1.3 times m_z for ν = 0.1–0.4.
+//!   z_theory − z is 0.8–1.34 times m_z at T* = 1e-3 and 1e-2 for
+//!   ν = 0.1–0.4 (here 1.46 ± 0.25).
 //! * **ψ − 3/2**: the theory's value times the exact dilute ratio
-//!   R = B_ψ / B_ψ,theory (1.19 at T* = 1e-3), within 3σ + 5 % of ψ_theory − 3/2.
+//!   R = B_ψ / B_ψ,theory (1.198 at T* = 1e-3), within 3σ + 5 % of ψ_theory − 3/2.
 //!   The 5 % is evidence, not a guess: in `notes/equation_of_state.md` the
 //!   measured ratio (ψ − 3/2)/(ψ_theory − 3/2) at T* ≤ 1e-3 stays between
-//!   1.15 and 1.22 for ν = 0.1–0.4, i.e. within 5 % of R. The test also
+//!   1.14 and 1.21 for ν = 0.1–0.4, within 5 % of R (1.198 at 1e-3, 1.225 at
+//!   1e-4); here 1.157 ± 0.015. At T* = 1e-2 it falls with ν (1.10 to 1.01
+//!   against R = 1.128), so this test stays at T* = 1e-3. The test also
 //!   asserts that the theory is *below* the measurement by more than 3σ
 //!   (caveat 3 seen, not only tolerated).
 
