@@ -21,7 +21,10 @@
 //! Default (about a minute on 2 cores): ν ∈ {0.1, 0.2, 0.3, 0.4} ×
 //! T* ∈ {1e-4, 1e-3, 1e-2}, N = 1000. `--full`: ν up to 0.55, T* from 1e-6
 //! (Fig. 3's DEM points) to 1e-2, N = 4000, longer runs. Random placement up
-//! to ν = 0.36, a melted FCC lattice above.
+//! to ν = 0.36, a melted FCC lattice above. Above the hard-sphere freezing
+//! point (ν = 0.494) the 5-collision melt does not give a fluid: the
+//! `--full` rows at ν = 0.5 and 0.55 are (defective) crystals, see
+//! `notes/equation_of_state.md`.
 //!
 //! Table columns: z ± standard error over blocks, the theory z at the
 //! measured T*, z/th, dz/m_z = (z_theory − z)/m_z with m_z the theory's
@@ -48,6 +51,10 @@ use softgran::theory::eos::{self, Derivative};
 use softgran::theory::hard_sphere;
 
 const FILE: &str = "<built-in equation_of_state scene>";
+
+/// Hard-sphere freezing packing fraction [–] (Hoover & Ree 1968: fluid 0.494,
+/// solid 0.545 at coexistence). Above it a lattice start may stay a crystal.
+const HARD_SPHERE_FREEZING: f64 = 0.494;
 
 #[derive(Debug, Parser)]
 #[command(about = "Measure z(ν, T*) and ψ(ν, T*) against the perturbation theory")]
@@ -267,6 +274,14 @@ fn main() {
             .then(a.target_t_star.total_cmp(&b.target_t_star))
     });
     print_tables(&points);
+    if nus.iter().any(|&nu| nu > HARD_SPHERE_FREEZING) {
+        println!(
+            "\nwarning: lattice starts above the hard-sphere freezing point nu = \
+             {HARD_SPHERE_FREEZING} need not melt (the stable hard-sphere phase is the \
+             crystal from nu = 0.545): compare the hard rows with KLM before reading the \
+             soft rows there as fluid states"
+        );
+    }
     println!(
         "\n{} runs (N = {n}, {measure} measured free times per hybrid run, {} per hard run) in \
          {wall:.1} s wall time",
