@@ -210,7 +210,7 @@ fn run(
     } else {
         system
     };
-    let summary = run_event(&scene, &derived, system, FILE)?;
+    let summary = run_event(&scene, &derived, system, FILE, None)?;
     Ok(Point {
         nu,
         target_t_star: t_star,

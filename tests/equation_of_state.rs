@@ -89,7 +89,7 @@ fn hybrid_z_and_psi_against_the_theory_with_its_known_error() {
     let scene = Scene::from_toml_str("version = 1", "eos.toml", &overrides).unwrap();
     let d = Derived::new(&scene);
     let system = softgran::init::initial_state(&scene, &d, "eos.toml").unwrap();
-    let s = run_event(&scene, &d, system, "eos.toml").unwrap();
+    let s = run_event(&scene, &d, system, "eos.toml", None).unwrap();
     let t = s.t_star;
     let (z_th, psi_th) = compressibility_and_energy_ratio(nu, t, Derivative::Envelope).unwrap();
     let (bz, bpsi) = exact_dilute_slopes(t);
