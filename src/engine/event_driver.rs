@@ -115,6 +115,32 @@ pub struct EventSummary {
     pub stale_events: u64,
     /// Σ m v at the end [kg m/s].
     pub final_momentum: [f64; 3],
+    /// Piston scenes: the fitted shock (`observe::shock`), flattened.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub shock: Option<ShockSummary>,
+}
+
+/// Shock keys of `summary.json` for a piston scene into a gas at rest.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShockSummary {
+    /// ρ₁/ρ₀ [–].
+    pub shock_density_ratio: f64,
+    /// Its standard error [–].
+    pub shock_density_ratio_stderr: f64,
+    /// U_s/u_w [–].
+    pub shock_speed_ratio: f64,
+    /// Its standard error [–].
+    pub shock_speed_ratio_stderr: f64,
+    /// 3 T₁/u_w² [–].
+    pub shock_temperature_ratio: f64,
+    /// ν₁ [–].
+    pub post_shock_volume_fraction: f64,
+    /// Mean force per area on the piston over the fit window [Pa].
+    pub piston_pressure: f64,
+    /// [first, last] profile sample of the fit [s].
+    pub shock_fit_window: [f64; 2],
+    /// Profile samples in the fit [–].
+    pub shock_fit_samples: usize,
 }
 
 /// One block's accumulators.
@@ -214,10 +240,7 @@ pub fn run_event(
     let mass = derived.mass;
     let n = derived.n_particles as f64;
     let mut engine: EventEngine = EventEngine::new(system, model)?;
-    let mut outputs = match output {
-        Some(dir) => Some(Outputs::start(dir, scene, derived, file, engine.time())?),
-        None => None,
-    };
+    let mut outputs = Outputs::start(output, scene, derived, file, engine.time())?;
     let progress = progress_bar(
         ((equilibrate + duration) / derived.mean_free_time.max(f64::MIN_POSITIVE)).ceil() as u64,
         "free times",
@@ -230,7 +253,7 @@ pub fn run_event(
     let t_eq = engine.time() + equilibrate;
     while engine.time() < t_eq {
         let next = (engine.time() + derived.mean_free_time).min(t_eq);
-        Outputs::run_to(&mut outputs, &mut engine, next, 0)?;
+        outputs.run_to(&mut engine, next, 0)?;
         engine.check_finite()?;
         tick(&engine);
     }
@@ -244,12 +267,10 @@ pub fn run_event(
             engine.rescale_temperature(derived.temperature)?;
             rescales += 1;
             let settle = engine.time() + 2.0 * derived.mean_free_time;
-            Outputs::run_to(&mut outputs, &mut engine, settle, 0)?;
+            outputs.run_to(&mut engine, settle, 0)?;
         }
     }
-    if let Some(o) = &outputs {
-        o.flush()?;
-    }
+    outputs.flush()?;
     engine.take_records();
 
     // Measurement.
@@ -267,7 +288,7 @@ pub fn run_event(
         let virial_start = engine.virial();
         for k in 1..=SAMPLES_PER_BLOCK {
             let t = block_start + block_time * k as f64 / SAMPLES_PER_BLOCK as f64;
-            Outputs::run_to(&mut outputs, &mut engine, t, 1)?;
+            outputs.run_to(&mut engine, t, 1)?;
             let s = engine.snapshot();
             block.temperature += s.temperature();
             block.elastic += engine.elastic_energy();
@@ -286,9 +307,7 @@ pub fn run_event(
             tick(&engine);
         }
         engine.check_finite()?;
-        if let Some(o) = &outputs {
-            o.flush()?;
-        }
+        outputs.flush()?;
         block.virial = engine.virial() - virial_start;
         block.duration = block_time;
     }
@@ -336,6 +355,33 @@ pub fn run_event(
     let eq26 = crate::theory::contact_time::ratios(nu, t_star);
     let stats = engine.statistics().clone();
     let momentum = end_system.momentum();
+    let shock = scene.piston.and_then(|p| {
+        let fit = crate::observe::shock::fit_shock(&outputs.profile_samples, nu, p.speed)?;
+        let axis = p.axis.index();
+        let area: f64 = (0..3).filter(|&a| a != axis).map(|a| derived.box_lengths[a]).product();
+        let at = |t: f64| {
+            outputs
+                .piston_impulse
+                .iter()
+                .find(|(s, _)| *s >= t)
+                .copied()
+        };
+        let pressure = match (at(fit.fit_window[0]), at(fit.fit_window[1])) {
+            (Some((ta, ia)), Some((tb, ib))) if tb > ta => -(ib - ia) / (area * (tb - ta)),
+            _ => f64::NAN,
+        };
+        Some(ShockSummary {
+            shock_density_ratio: fit.density_ratio,
+            shock_density_ratio_stderr: fit.density_ratio_stderr,
+            shock_speed_ratio: fit.shock_speed_ratio,
+            shock_speed_ratio_stderr: fit.shock_speed_ratio_stderr,
+            shock_temperature_ratio: fit.temperature_ratio,
+            post_shock_volume_fraction: fit.post_shock_volume_fraction,
+            piston_pressure: pressure,
+            shock_fit_window: fit.fit_window,
+            shock_fit_samples: fit.samples,
+        })
+    });
     // Relative to the larger of the energies involved (a start at rest has
     // none until the piston works on it).
     let scale = energy_start
@@ -391,6 +437,7 @@ pub fn run_event(
         statistics: stats,
         stale_events: engine.stale_dropped(),
         final_momentum: [momentum.x, momentum.y, momentum.z],
+        shock,
     })
 }
 

@@ -14,6 +14,7 @@ use super::event_loop::EventEngine;
 use crate::Result;
 use crate::derived::Derived;
 use crate::event::Calendar;
+use crate::observe::profile::{Slab, slab_profile};
 use crate::observe::writer::{write_json_atomic, write_text_atomic};
 use crate::scene::Scene;
 
@@ -29,7 +30,8 @@ struct Manifest<'a> {
 
 /// The time-series, profile and trajectory writers of one run.
 pub struct Outputs {
-    dir: PathBuf,
+    /// Where files go (None: keep samples in memory only).
+    dir: Option<PathBuf>,
     /// Sampling interval [s].
     every: f64,
     /// Next sample time [s].
@@ -39,25 +41,33 @@ pub struct Outputs {
     profile_axis: Option<usize>,
     series: String,
     profiles: String,
+    /// Profile samples (time [s], slabs), kept for the shock analysis.
+    pub profile_samples: Vec<(f64, Vec<Slab>)>,
+    /// Momentum given to the lower wall of the profile axis at each profile
+    /// sample (time [s], impulse [kg m/s]).
+    pub piston_impulse: Vec<(f64, f64)>,
 }
 
 impl Outputs {
-    /// Opens the outputs of a run into `dir` and writes the manifest.
+    /// Opens the outputs of a run: into `dir` (writing the manifest now), or
+    /// in memory only when `dir` is None.
     pub fn start(
-        dir: &Path,
+        dir: Option<&Path>,
         scene: &Scene,
         derived: &Derived,
         file: &str,
         start: f64,
     ) -> Result<Self> {
-        let manifest = Manifest {
-            softgran_version: env!("CARGO_PKG_VERSION"),
-            git_commit: option_env!("SOFTGRAN_GIT_COMMIT").unwrap_or("unknown"),
-            scene_file: file,
-            scene,
-            derived,
-        };
-        write_json_atomic(dir, "manifest.json", &manifest)?;
+        if let Some(dir) = dir {
+            let manifest = Manifest {
+                softgran_version: env!("CARGO_PKG_VERSION"),
+                git_commit: option_env!("SOFTGRAN_GIT_COMMIT").unwrap_or("unknown"),
+                scene_file: file,
+                scene,
+                derived,
+            };
+            write_json_atomic(dir, "manifest.json", &manifest)?;
+        }
         let every = match scene.output.sample_every {
             crate::scene::Span::CollisionsPerParticle(c) => c * derived.mean_free_time,
             span => derived.span_seconds(span).unwrap_or(derived.mean_free_time),
@@ -68,7 +78,7 @@ impl Outputs {
             .or(scene.piston.map(|p| p.axis))
             .map(|a| a.index());
         Ok(Self {
-            dir: dir.to_path_buf(),
+            dir: dir.map(Path::to_path_buf),
             every,
             next: start,
             trajectory: scene.output.trajectory,
@@ -76,22 +86,22 @@ impl Outputs {
             profile_axis,
             series: "time_s,phase,temperature_m2_s2,t_star,kinetic_j,elastic_j,total_j,piston_work_j,pair_touches,events\n".into(),
             profiles: "time_s,bin_center_m,volume_fraction,mean_velocity_m_s,temperature_m2_s2,particles\n".into(),
+            profile_samples: Vec::new(),
+            piston_impulse: Vec::new(),
         })
     }
 
     /// Runs `engine` to absolute time `t`, sampling at every due time on the way.
     pub fn run_to<C: Calendar>(
-        outputs: &mut Option<Self>,
+        &mut self,
         engine: &mut EventEngine<C>,
         t: f64,
         phase: u8,
     ) -> Result<()> {
-        if let Some(o) = outputs.as_mut() {
-            while o.next <= t {
-                engine.run_until(o.next)?;
-                o.sample(engine, phase)?;
-                o.next += o.every;
-            }
+        while self.next <= t {
+            engine.run_until(self.next)?;
+            self.sample(engine, phase)?;
+            self.next += self.every;
         }
         engine.run_until(t)
     }
@@ -120,65 +130,26 @@ impl Outputs {
             stats.events()
         );
         if let Some(axis) = self.profile_axis {
-            self.profile(&s, axis);
+            let slabs = slab_profile(&s, axis);
+            for slab in &slabs {
+                let _ = writeln!(
+                    self.profiles,
+                    "{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{}",
+                    s.time,
+                    slab.center,
+                    slab.volume_fraction,
+                    slab.mean_velocity,
+                    slab.temperature,
+                    slab.particles
+                );
+            }
+            self.profile_samples.push((s.time, slabs));
+            self.piston_impulse.push((s.time, engine.wall_impulse()[2 * axis]));
         }
-        if self.trajectory {
+        if self.trajectory && self.dir.is_some() {
             self.frame(&s)?;
         }
         Ok(())
-    }
-
-    /// Slab profile along `axis`, bins of 4R from the lower wall (or 0).
-    fn profile(&mut self, s: &crate::system::System, axis: usize) {
-        let width = 4.0 * s.constants.radius;
-        let lower = s.boundaries.lower_wall(axis, s.time);
-        let lower = if s.boundaries.periodic[axis] {
-            0.0
-        } else {
-            lower
-        };
-        let length = s.boundaries.lengths[axis] - lower;
-        let bins = ((length / width).ceil() as usize).max(1);
-        let mut count = vec![0usize; bins];
-        let mut velocity = vec![0.0f64; bins];
-        let mut square = vec![crate::Vec3::zeros(); bins];
-        let mut mean = vec![crate::Vec3::zeros(); bins];
-        for (p, v) in s.positions.iter().zip(&s.velocities) {
-            let b = (((p[axis] - lower) / width).floor().max(0.0) as usize).min(bins - 1);
-            count[b] += 1;
-            velocity[b] += v[axis];
-            mean[b] += v;
-            square[b] += v.component_mul(v);
-        }
-        let cross = s
-            .boundaries
-            .lengths
-            .iter()
-            .enumerate()
-            .filter(|&(a, _)| a != axis)
-            .map(|(_, l)| l)
-            .product::<f64>();
-        let particle_volume = crate::units::particle_volume(s.constants.radius);
-        for b in 0..bins {
-            let n = count[b] as f64;
-            let (u, t) = if count[b] > 0 {
-                let m = mean[b] / n;
-                let var = square[b] / n - m.component_mul(&m);
-                (velocity[b] / n, (var.x + var.y + var.z) / 3.0)
-            } else {
-                (0.0, 0.0)
-            };
-            let _ = writeln!(
-                self.profiles,
-                "{:.12e},{:.12e},{:.12e},{:.12e},{:.12e},{}",
-                s.time,
-                lower + (b as f64 + 0.5) * width,
-                n * particle_volume / (cross * width),
-                u,
-                t,
-                count[b]
-            );
-        }
     }
 
     fn frame(&mut self, s: &crate::system::System) -> Result<()> {
@@ -203,20 +174,23 @@ impl Outputs {
                 p.x, p.y, p.z, v.x, v.y, v.z, s.constants.radius
             );
         }
-        write_text_atomic(
-            &self.dir.join("trajectory"),
-            &format!("frame_{:06}.xyz", self.frames),
-            &text,
-        )?;
+        if let Some(dir) = &self.dir {
+            write_text_atomic(
+                &dir.join("trajectory"),
+                &format!("frame_{:06}.xyz", self.frames),
+                &text,
+            )?;
+        }
         self.frames += 1;
         Ok(())
     }
 
     /// Rewrites `timeseries.csv` (and `profiles.csv`) atomically.
     pub fn flush(&self) -> Result<()> {
-        write_text_atomic(&self.dir, "timeseries.csv", &self.series)?;
+        let Some(dir) = &self.dir else { return Ok(()) };
+        write_text_atomic(dir, "timeseries.csv", &self.series)?;
         if self.profile_axis.is_some() {
-            write_text_atomic(&self.dir, "profiles.csv", &self.profiles)?;
+            write_text_atomic(dir, "profiles.csv", &self.profiles)?;
         }
         Ok(())
     }

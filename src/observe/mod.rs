@@ -19,6 +19,8 @@ pub mod progress;
 pub mod thermo;
 pub mod trigger;
 pub mod writer;
+pub mod profile;
+pub mod shock;
 
 pub use blocks::BlockAverages;
 pub use contacts::ContactStatistics;
