@@ -7,7 +7,7 @@
 //!
 //! `CARGO_TARGET_DIR=/work/target-dem cargo bench --bench dem`
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use softgran::derived::Derived;
 use softgran::engine::dem::{Dem, DemConfig};
 use softgran::scene::Scene;
@@ -84,4 +84,81 @@ fn bench_sort(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_threads, bench_skin, bench_sort);
-criterion_main!(benches);
+
+/// On-CPU time [s] of every thread of this process so far
+/// (`/proc/self/task/*/schedstat`, first field in ns; 0 where unavailable).
+fn on_cpu_seconds() -> f64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0.0;
+    };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum::<f64>()
+        * 1e-9
+}
+
+/// `DEM_QUICK=reps[,steps]`: a plain timing loop instead of criterion, for
+/// A/B runs of two builds: for each (ν, threads), `reps` blocks of `steps`
+/// steps (default 5 × 200) after the warm-up; prints the median wall rate
+/// and the rate per on-CPU second of the whole process (all threads).
+fn quick(spec: &str) {
+    let mut parts = spec
+        .split(',')
+        .map(|p| p.trim().parse::<u64>().expect("DEM_QUICK=reps[,steps]"));
+    let reps = parts.next().unwrap_or(5).max(1);
+    let steps = parts.next().unwrap_or(200).max(1);
+    let threads: Vec<usize> = std::env::var("DEM_THREADS")
+        .map(|t| {
+            t.split(',')
+                .map(|x| x.trim().parse().expect("DEM_THREADS"))
+                .collect()
+        })
+        .unwrap_or_else(|_| vec![1, 2]);
+    for nu in [0.1, 0.3] {
+        for &t in &threads {
+            let (mut dem, n) = engine(nu, t, 0.25, 1);
+            let mut wall = Vec::new();
+            let mut cpu = Vec::new();
+            for _ in 0..reps {
+                let (c0, w0) = (on_cpu_seconds(), std::time::Instant::now());
+                dem.run_steps(steps).expect("step");
+                let w = w0.elapsed().as_secs_f64();
+                let c = on_cpu_seconds() - c0;
+                wall.push((n as u64 * steps) as f64 / w);
+                cpu.push((n as u64 * steps) as f64 / c);
+            }
+            let median = |v: &mut Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            };
+            // FNV-1a of the state's bits: equal across builds iff bit-identical.
+            let state = dem.system();
+            let hash = state
+                .positions
+                .iter()
+                .chain(&state.velocities)
+                .flat_map(|v| [v[0], v[1], v[2]])
+                .fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+                    (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3)
+                });
+            println!(
+                "nu {nu} threads {t}: {:.3e} particle-steps/s wall, {:.3e} per on-CPU s \
+                 (CPU/wall {:.2}), rebuilds {}, state {hash:016x}",
+                median(&mut wall),
+                median(&mut cpu),
+                median(&mut wall) / median(&mut cpu),
+                dem.counters().rebuilds
+            );
+        }
+    }
+}
+
+fn main() {
+    if let Ok(spec) = std::env::var("DEM_QUICK") {
+        quick(&spec);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

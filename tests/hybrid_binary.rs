@@ -78,7 +78,10 @@ fn head_on_converges_at_second_order() {
         previous = Some(b);
     }
     let b = binary(50, 2.0, 0.0);
-    eprintln!("n = 50: duration {:+.3e}, e-1 {:+.3e}", b.duration_error, b.restitution_error);
+    eprintln!(
+        "n = 50: duration {:+.3e}, e-1 {:+.3e}",
+        b.duration_error, b.restitution_error
+    );
     assert!(
         b.duration_error.abs() < 5e-4,
         "duration error at n = 50: {}",

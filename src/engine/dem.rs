@@ -160,8 +160,16 @@ struct Chunk {
     /// List of local particle k: neighbours[offsets[k]..offsets[k + 1]].
     offsets: Vec<u32>,
     neighbours: Vec<u32>,
+    /// Local index of the particle whose list holds each entry (parallel to
+    /// `neighbours`), so the gather runs as one flat loop over the entries:
+    /// no loop exit per particle to mispredict.
+    owner: Vec<u16>,
     /// Contact state parallel to `neighbours` (used in owner entries only).
     slots: Vec<Slot>,
+    /// Entries whose contact started at this step; their impact speed is
+    /// filled in after the force pass (it needs the partner's half-step
+    /// velocity, which the partner's chunk may already have kicked).
+    started: Vec<u32>,
     /// Contacts that ended during the current step.
     ended: Vec<ContactRecord>,
     sums: ForceSums,
@@ -325,8 +333,7 @@ impl Dem {
         let pool = Arc::clone(&dem.pool);
         pool.install(|| {
             dem.rebuild();
-            dem.force_pass();
-            dem.kick_pass(0.0);
+            dem.force_pass(0.0);
         });
         dem.reduce(0.0)?;
         Ok(dem)
@@ -461,8 +468,7 @@ impl Dem {
             if moved2.is_nan() || moved2 > half_skin * half_skin {
                 self.rebuild();
             }
-            self.force_pass();
-            self.kick_pass(half_kick);
+            self.force_pass(half_kick);
         });
         self.reduce(previous_piston_force)
     }
@@ -519,54 +525,66 @@ impl Dem {
     }
 
     /// Forces at the current positions, with elastic energy, virial and
-    /// contact bookkeeping.
-    fn force_pass(&mut self) {
+    /// contact bookkeeping, fused with the final kick by `half_kick` × F
+    /// (0 just to take sums) and its per-chunk sums: a chunk's forces are
+    /// final once its own gather is done, so the kick needs no second sweep.
+    fn force_pass(&mut self, half_kick: f64) {
         let kernel = self.kernel();
         let positions = &self.positions;
-        let velocities = &self.velocities;
         let ids = &self.ids;
         self.forces
             .par_chunks_mut(CHUNK)
+            .zip(self.velocities.par_chunks_mut(CHUNK))
             .zip(self.wall_slots.par_chunks_mut(CHUNK))
             .zip(self.chunks.par_iter_mut())
+            .zip(self.motion.par_iter_mut())
             .enumerate()
-            .for_each(|(c, ((forces, walls), chunk))| {
+            .for_each(|(c, ((((forces, velocities), walls), chunk), motion))| {
+                let base = c * CHUNK;
                 forces_of_chunk(
-                    &kernel,
-                    c * CHUNK,
-                    chunk,
-                    forces,
-                    walls,
-                    positions,
-                    velocities,
-                    ids,
+                    &kernel, base, chunk, forces, velocities, walls, positions, ids,
                 );
+                *motion = kick(
+                    half_kick,
+                    forces,
+                    velocities,
+                    &positions[base..base + forces.len()],
+                );
+            });
+        // Impact speeds of the contacts started at this step, from the
+        // half-step velocities v − (dt/2) F/m (all kicks are done now).
+        let (velocities, forces, image) = (&self.velocities, &self.forces, &kernel.image);
+        self.chunks
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(_, chunk)| !chunk.started.is_empty())
+            .for_each(|(c, chunk)| {
+                for &e in &chunk.started {
+                    let e = e as usize;
+                    let i = c * CHUNK + chunk.owner[e] as usize;
+                    let j = (chunk.neighbours[e] & INDEX) as usize;
+                    let d = image.separation(&positions[i], &positions[j]);
+                    let r = norm2(&d).sqrt();
+                    let mut approach = 0.0;
+                    for a in 0..3 {
+                        let vi = velocities[i][a] - half_kick * forces[i][a];
+                        let vj = velocities[j][a] - half_kick * forces[j][a];
+                        approach -= (vj - vi) * d[a];
+                    }
+                    chunk.slots[e].impact_speed = approach / r;
+                }
             });
     }
 
-    /// Kick by `half_kick` × F (0 just to take sums), with per-chunk sums.
+    /// Kick by `half_kick` × F (0 just to take sums), with per-chunk sums
+    /// (without a force pass: after a velocity rescale).
     fn kick_pass(&mut self, half_kick: f64) {
         self.velocities
             .par_chunks_mut(CHUNK)
             .zip(self.forces.par_chunks(CHUNK))
             .zip(self.positions.par_chunks(CHUNK))
             .zip(self.motion.par_iter_mut())
-            .for_each(|(((v, f), x), sums)| {
-                let mut s = MotionSums {
-                    finite: true,
-                    ..MotionSums::default()
-                };
-                for k in 0..v.len() {
-                    for a in 0..3 {
-                        v[k][a] += half_kick * f[k][a];
-                        s.velocity[a] += v[k][a];
-                    }
-                    s.speed2 += norm2(&v[k]);
-                    let all = x[k][0] + x[k][1] + x[k][2] + v[k][0] + v[k][1] + v[k][2];
-                    s.finite &= (all + f[k][0] + f[k][1] + f[k][2]).is_finite();
-                }
-                *sums = s;
-            });
+            .for_each(|(((v, f), x), sums)| *sums = kick(half_kick, f, v, x));
     }
 
     /// Sequential reduction of the chunk sums into [`Thermo`]; collects the
@@ -711,6 +729,13 @@ impl Dem {
                     &mut chunk.offsets,
                     &mut chunk.neighbours,
                 );
+                chunk.owner.clear();
+                for local in 0..chunk.offsets.len() - 1 {
+                    let count = chunk.offsets[local + 1] - chunk.offsets[local];
+                    chunk
+                        .owner
+                        .extend(std::iter::repeat_n(local as u16, count as usize));
+                }
                 chunk.slots.clear();
                 chunk.slots.resize(chunk.neighbours.len(), IDLE_SLOT);
             });
@@ -766,101 +791,148 @@ impl Dem {
     }
 }
 
+/// Kick of one chunk by `half_kick` × F, with its sums and finiteness check.
+fn kick(half_kick: f64, f: &[[f64; 3]], v: &mut [[f64; 3]], x: &[[f64; 3]]) -> MotionSums {
+    let mut s = MotionSums {
+        finite: true,
+        ..MotionSums::default()
+    };
+    for ((v, f), x) in v.iter_mut().zip(f).zip(x) {
+        for a in 0..3 {
+            v[a] += half_kick * f[a];
+            s.velocity[a] += v[a];
+        }
+        s.speed2 += norm2(v);
+        let all = x[0] + x[1] + x[2] + v[0] + v[1] + v[2];
+        s.finite &= (all + f[0] + f[1] + f[2]).is_finite();
+    }
+    s
+}
+
 /// The gather of one chunk: forces, energies, virial, contact bookkeeping.
+/// One flat loop over the chunk's list entries (each particle's forces still
+/// summed in its own list order, then its walls).
 #[allow(clippy::too_many_arguments)]
 fn forces_of_chunk(
     k: &Kernel,
     base: usize,
     chunk: &mut Chunk,
     forces: &mut [[f64; 3]],
+    velocities: &[[f64; 3]],
     walls: &mut [[WallSlot; 3]],
     positions: &[[f64; 3]],
-    velocities: &[[f64; 3]],
     ids: &[u32],
 ) {
     let mut sums = ForceSums::default();
     let Chunk {
-        offsets,
+        owner,
         neighbours,
         slots,
+        started,
         ended,
         sums: chunk_sums,
+        ..
     } = chunk;
-    for (local, force) in forces.iter_mut().enumerate() {
+    started.clear();
+    forces.fill([0.0; 3]);
+    let mut elastic = 0.0;
+    let mut virial = 0.0;
+    for (e, (entry, &local)) in neighbours.iter_mut().zip(owner.iter()).enumerate() {
+        let local = local as usize;
         let i = base + local;
-        let xi = positions[i];
-        let mut f = [0.0f64; 3];
-        let mut elastic = 0.0;
-        let mut virial = 0.0;
-        let range = offsets[local] as usize..offsets[local + 1] as usize;
-        for e in range {
-            let entry = neighbours[e];
-            let j = (entry & INDEX) as usize;
-            let d = k.image.separation(&xi, &positions[j]);
-            let r2 = norm2(&d);
-            if r2 < k.diameter2 {
-                // Eq. 2: F = k δ^{3/2} along the line of centres, pushing i away from j.
-                let r = r2.sqrt();
-                let overlap = k.diameter - r;
-                let root = overlap.sqrt();
-                let magnitude = k.pair_stiffness * overlap * root;
-                let s = magnitude / r;
-                f[0] -= s * d[0];
-                f[1] -= s * d[1];
-                f[2] -= s * d[2];
-                // Half of each pair's (2/5) k δ^{5/2} and r·F: the partner adds the other half.
-                elastic += 0.2 * magnitude * overlap;
-                virial += 0.5 * magnitude * r;
-                if j > i {
-                    if entry & IN_CONTACT == 0 {
-                        neighbours[e] = entry | IN_CONTACT;
-                        let vi = velocities[i];
-                        let vj = velocities[j];
-                        let approach = -((vj[0] - vi[0]) * d[0]
-                            + (vj[1] - vi[1]) * d[1]
-                            + (vj[2] - vi[2]) * d[2])
-                            / r;
-                        slots[e] = Slot {
-                            start_step: k.step,
-                            impact_speed: approach,
-                            peak_overlap: overlap,
-                        };
-                        sums.pairs_started += 1;
-                    } else if overlap > slots[e].peak_overlap {
-                        slots[e].peak_overlap = overlap;
-                    }
+        let j = (*entry & INDEX) as usize;
+        let d = k.image.separation(&positions[i], &positions[j]);
+        let r2 = norm2(&d);
+        if r2 < k.diameter2 {
+            // Eq. 2: F = k δ^{3/2} along the line of centres, pushing i away from j.
+            let r = r2.sqrt();
+            let overlap = k.diameter - r;
+            let root = overlap.sqrt();
+            let magnitude = k.pair_stiffness * overlap * root;
+            let s = magnitude / r;
+            let f = &mut forces[local];
+            f[0] -= s * d[0];
+            f[1] -= s * d[1];
+            f[2] -= s * d[2];
+            // Half of each pair's (2/5) k δ^{5/2} and r·F: the partner adds the other half.
+            elastic += 0.2 * magnitude * overlap;
+            virial += 0.5 * magnitude * r;
+            if j > i {
+                if *entry & IN_CONTACT == 0 {
+                    *entry |= IN_CONTACT;
+                    slots[e] = Slot {
+                        start_step: k.step,
+                        impact_speed: f64::NAN,
+                        peak_overlap: overlap,
+                    };
+                    started.push(e as u32);
+                    sums.pairs_started += 1;
+                } else if overlap > slots[e].peak_overlap {
+                    slots[e].peak_overlap = overlap;
                 }
-            } else if entry & IN_CONTACT != 0 {
-                neighbours[e] = entry & INDEX;
-                ended.push(k.record(ids[i], Partner::Particle(ids[j]), &slots[e]));
             }
+        } else if *entry & IN_CONTACT != 0 {
+            *entry &= INDEX;
+            ended.push(k.record(ids[i], Partner::Particle(ids[j]), &slots[e]));
         }
-        for a in 0..3 {
-            if !k.walled[a] {
-                continue;
-            }
-            let (lower, lower_speed) = match k.piston {
-                Some((axis, speed)) if axis == a => (speed * k.time, speed),
-                _ => (0.0, 0.0),
-            };
-            let below = xi[a] - lower;
-            let above = k.lengths[a] - xi[a];
-            let upper = above < below;
-            let h = if upper { above } else { below };
-            let ws = &mut walls[local][a];
-            if h < k.radius {
-                // Sphere–wall Hertz law, k_wall = 2 sqrt(R) E / (3 (1 − σ²)), δ_w = R − h.
-                let overlap = k.radius - h;
-                let root = overlap.sqrt();
-                let magnitude = k.wall_stiffness * overlap * root;
-                f[a] += if upper { -magnitude } else { magnitude };
-                elastic += 0.4 * magnitude * overlap;
-                virial += magnitude * h;
-                if !upper && lower_speed != 0.0 {
-                    sums.piston_force += magnitude;
+    }
+    if k.walled.iter().any(|&w| w) {
+        for (local, f) in forces.iter_mut().enumerate() {
+            let i = base + local;
+            let xi = positions[i];
+            for a in 0..3 {
+                if !k.walled[a] {
+                    continue;
                 }
-                if ws.slot.start_step != IDLE && ws.upper != upper {
-                    // Cannot happen with walls two diameters apart; kept total.
+                let (lower, lower_speed) = match k.piston {
+                    Some((axis, speed)) if axis == a => (speed * k.time, speed),
+                    _ => (0.0, 0.0),
+                };
+                let below = xi[a] - lower;
+                let above = k.lengths[a] - xi[a];
+                let upper = above < below;
+                let h = if upper { above } else { below };
+                let ws = &mut walls[local][a];
+                if h < k.radius {
+                    // Sphere–wall Hertz law, k_wall = 2 sqrt(R) E / (3 (1 − σ²)), δ_w = R − h.
+                    let overlap = k.radius - h;
+                    let root = overlap.sqrt();
+                    let magnitude = k.wall_stiffness * overlap * root;
+                    f[a] += if upper { -magnitude } else { magnitude };
+                    elastic += 0.4 * magnitude * overlap;
+                    virial += magnitude * h;
+                    if !upper && lower_speed != 0.0 {
+                        sums.piston_force += magnitude;
+                    }
+                    if ws.slot.start_step != IDLE && ws.upper != upper {
+                        // Cannot happen with walls two diameters apart; kept total.
+                        ended.push(k.record(
+                            ids[i],
+                            Partner::Wall {
+                                axis: a as u8,
+                                upper: ws.upper,
+                            },
+                            &ws.slot,
+                        ));
+                        ws.slot.start_step = IDLE;
+                    }
+                    if ws.slot.start_step == IDLE {
+                        // The chunk is not kicked yet: v is the half-step velocity.
+                        let v = velocities[local][a];
+                        let approach = if upper { v } else { lower_speed - v };
+                        *ws = WallSlot {
+                            slot: Slot {
+                                start_step: k.step,
+                                impact_speed: approach,
+                                peak_overlap: overlap,
+                            },
+                            upper,
+                        };
+                        sums.walls_started += 1;
+                    } else if overlap > ws.slot.peak_overlap {
+                        ws.slot.peak_overlap = overlap;
+                    }
+                } else if ws.slot.start_step != IDLE {
                     ended.push(k.record(
                         ids[i],
                         Partner::Wall {
@@ -871,36 +943,10 @@ fn forces_of_chunk(
                     ));
                     ws.slot.start_step = IDLE;
                 }
-                if ws.slot.start_step == IDLE {
-                    let v = velocities[i][a];
-                    let approach = if upper { v } else { lower_speed - v };
-                    *ws = WallSlot {
-                        slot: Slot {
-                            start_step: k.step,
-                            impact_speed: approach,
-                            peak_overlap: overlap,
-                        },
-                        upper,
-                    };
-                    sums.walls_started += 1;
-                } else if overlap > ws.slot.peak_overlap {
-                    ws.slot.peak_overlap = overlap;
-                }
-            } else if ws.slot.start_step != IDLE {
-                ended.push(k.record(
-                    ids[i],
-                    Partner::Wall {
-                        axis: a as u8,
-                        upper: ws.upper,
-                    },
-                    &ws.slot,
-                ));
-                ws.slot.start_step = IDLE;
             }
         }
-        *force = f;
-        sums.elastic += elastic;
-        sums.virial += virial;
     }
+    sums.elastic = elastic;
+    sums.virial = virial;
     *chunk_sums = sums;
 }
