@@ -729,12 +729,9 @@ impl Dem {
                     &mut chunk.offsets,
                     &mut chunk.neighbours,
                 );
-                chunk.owner.clear();
-                for local in 0..chunk.offsets.len() - 1 {
-                    let count = chunk.offsets[local + 1] - chunk.offsets[local];
-                    chunk
-                        .owner
-                        .extend(std::iter::repeat_n(local as u16, count as usize));
+                chunk.owner.resize(chunk.neighbours.len(), 0);
+                for (local, w) in chunk.offsets.windows(2).enumerate() {
+                    chunk.owner[w[0] as usize..w[1] as usize].fill(local as u16);
                 }
                 chunk.slots.clear();
                 chunk.slots.resize(chunk.neighbours.len(), IDLE_SLOT);

@@ -101,6 +101,36 @@ impl CellGrid {
         &self.members
     }
 
+    /// Writes the members of the distinct cells adjacent to `cell` (itself
+    /// included) into `out` as ranges of [`Self::order`], in the order of
+    /// [`Self::stencil`], and returns how many ranges there are (≤ 18).
+    /// Cells adjacent along the last axis are contiguous in the order, so
+    /// each (x, y) column of the stencil is one range unless it wraps: a
+    /// list build loops over 9 ranges instead of 27 mostly empty cells.
+    pub fn stencil_runs(&self, cell: usize, out: &mut [(u32, u32); 18]) -> usize {
+        let mut cells = [0u32; 27];
+        let n = self.stencil(cell, &mut cells);
+        let mut runs = 0;
+        let mut k = 0;
+        while k < n {
+            let first = cells[k] as usize;
+            let mut last = first;
+            // Only along the last axis: the next cell of a column is last + 1
+            // (never across columns, whose cells differ by at least d[2]).
+            while k + 1 < n && cells[k + 1] as usize == last + 1 && (last + 1) % self.dims[2] != 0 {
+                last += 1;
+                k += 1;
+            }
+            let range = (self.start[first], self.start[last + 1]);
+            if range.0 < range.1 {
+                out[runs] = range;
+                runs += 1;
+            }
+            k += 1;
+        }
+        runs
+    }
+
     /// Writes the distinct cells adjacent to `cell` (itself included) into
     /// `out` in a fixed order and returns how many there are (≤ 27; fewer on
     /// walled edges or when a periodic axis has fewer than 3 cells).
@@ -170,5 +200,20 @@ mod tests {
         cells.sort_unstable();
         cells.dedup();
         assert_eq!(cells.len(), 12);
+        // The runs list the same members in the same order as the cells.
+        for cell in 0..24 {
+            let n = grid.stencil(cell, &mut out);
+            let by_cell: Vec<u32> = out[..n]
+                .iter()
+                .flat_map(|&c| grid.members(c as usize).to_vec())
+                .collect();
+            let mut runs = [(0, 0); 18];
+            let r = grid.stencil_runs(cell, &mut runs);
+            let by_run: Vec<u32> = runs[..r]
+                .iter()
+                .flat_map(|&(a, b)| grid.order()[a as usize..b as usize].to_vec())
+                .collect();
+            assert_eq!(by_cell, by_run, "cell {cell}");
+        }
     }
 }

@@ -24,24 +24,23 @@ pub fn build(
     neighbours.clear();
     offsets.push(0);
     let cutoff2 = cutoff * cutoff;
-    let mut stencil = [0u32; 27];
+    let mut runs = [(0u32, 0u32); 18];
     // Particles sorted by cell come in runs of one cell: reuse its stencil.
     let mut stencil_of = usize::MAX;
     let mut n = 0;
+    let order = grid.order();
     for i in range {
         let xi = positions[i];
         let cell = grid.cell_of(i);
         if cell != stencil_of {
-            n = grid.stencil(cell, &mut stencil);
+            n = grid.stencil_runs(cell, &mut runs);
             stencil_of = cell;
         }
-        for &cell in &stencil[..n] {
-            for &j in grid.members(cell as usize) {
-                if j as usize != i {
-                    let d = image.separation(&xi, &positions[j as usize]);
-                    if norm2(&d) < cutoff2 {
-                        neighbours.push(j);
-                    }
+        for &(start, end) in &runs[..n] {
+            for &j in &order[start as usize..end as usize] {
+                let d = image.separation(&xi, &positions[j as usize]);
+                if norm2(&d) < cutoff2 && j as usize != i {
+                    neighbours.push(j);
                 }
             }
         }
