@@ -59,8 +59,8 @@ pub const CHUNK: usize = 512;
 
 /// High bit of a list entry: the pair is in contact (set only in the owner's entry).
 const IN_CONTACT: u32 = 1 << 31;
-/// Index bits of a list entry.
-const INDEX: u32 = !IN_CONTACT;
+/// Index bits of a list entry (bits 26..31 hold the pair's image code).
+const INDEX: u32 = verlet::INDEX;
 /// `Slot::start_step` of no contact.
 const IDLE: u64 = u64::MAX;
 
@@ -179,6 +179,8 @@ struct Chunk {
 #[derive(Debug, Clone, Copy)]
 struct Kernel {
     image: Image,
+    /// Image shifts by list-entry code ([`Image::shifts`]).
+    shifts: [[f64; 3]; 32],
     radius: f64,
     diameter: f64,
     diameter2: f64,
@@ -271,9 +273,10 @@ impl Dem {
                 config.dt
             )));
         }
-        if n >= INDEX as usize {
+        if n >= verlet::MAX_PARTICLES {
             return Err(Error::Internal(format!(
-                "DEM supports fewer than {INDEX} particles, got {n}"
+                "DEM supports fewer than {} particles, got {n}",
+                verlet::MAX_PARTICLES
             )));
         }
         let diameter = 2.0 * system.constants.radius;
@@ -509,6 +512,7 @@ impl Dem {
         let diameter = 2.0 * self.constants.radius;
         Kernel {
             image: self.image,
+            shifts: self.image.shifts(),
             radius: self.constants.radius,
             diameter,
             diameter2: diameter * diameter,
@@ -743,7 +747,7 @@ impl Dem {
             let range = chunk.offsets[local] as usize..chunk.offsets[local + 1] as usize;
             match chunk.neighbours[range.clone()]
                 .iter()
-                .position(|&j| j == other)
+                .position(|&j| j & INDEX == other)
             {
                 Some(k) => {
                     chunk.neighbours[range.start + k] |= IN_CONTACT;
@@ -838,7 +842,14 @@ fn forces_of_chunk(
         let local = local as usize;
         let i = base + local;
         let j = (*entry & INDEX) as usize;
-        let d = k.image.separation(&positions[i], &positions[j]);
+        // The pair's image, stored at the list build: no minimum-image test.
+        let shift = &k.shifts[((*entry >> verlet::SHIFT_AT) & verlet::SHIFT) as usize];
+        let (xi, xj) = (&positions[i], &positions[j]);
+        let d = [
+            (xj[0] - xi[0]) + shift[0],
+            (xj[1] - xi[1]) + shift[1],
+            (xj[2] - xi[2]) + shift[2],
+        ];
         let r2 = norm2(&d);
         if r2 < k.diameter2 {
             // Eq. 2: F = k δ^{3/2} along the line of centres, pushing i away from j.
@@ -869,7 +880,7 @@ fn forces_of_chunk(
                 }
             }
         } else if *entry & IN_CONTACT != 0 {
-            *entry &= INDEX;
+            *entry &= !IN_CONTACT;
             ended.push(k.record(ids[i], Partner::Particle(ids[j]), &slots[e]));
         }
     }

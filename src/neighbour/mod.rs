@@ -56,6 +56,47 @@ impl Image {
     }
 }
 
+impl Image {
+    /// The periodic image code of the shortest separation `to − from`
+    /// (valid like [`Self::separation`]): 9 (s_x + 1) + 3 (s_y + 1) + (s_z + 1),
+    /// with s_a ∈ {−1, 0, 1} the box lengths added on axis a, so that
+    /// `separation = (to − from) + shifts()[code]` bit for bit (x − L and
+    /// x + (−L) round alike). The code of (b, a) is 26 − the code of (a, b).
+    #[inline]
+    pub fn shift_code(&self, from: &[f64; 3], to: &[f64; 3]) -> u32 {
+        let mut code = 0;
+        for a in 0..3 {
+            let d = to[a] - from[a];
+            let s = if !self.periodic[a] {
+                1
+            } else if d > self.half[a] {
+                0
+            } else if d < -self.half[a] {
+                2
+            } else {
+                1
+            };
+            code = 3 * code + s;
+        }
+        code
+    }
+
+    /// The shift vectors [m] of the codes of [`Self::shift_code`] (32
+    /// entries so that a 5-bit code indexes without a bounds check; 27..31 unused).
+    pub fn shifts(&self) -> [[f64; 3]; 32] {
+        std::array::from_fn(|code| {
+            let s = [code / 9, (code / 3) % 3, code % 3];
+            std::array::from_fn(|a| {
+                if code < 27 && self.periodic[a] {
+                    (s[a] as f64 - 1.0) * self.length[a]
+                } else {
+                    0.0
+                }
+            })
+        })
+    }
+}
+
 /// |d|² [m²].
 #[inline(always)]
 pub fn norm2(d: &[f64; 3]) -> f64 {
@@ -86,6 +127,14 @@ mod tests {
             }
             prop_assert!(ab[0].abs() <= 0.5 && ab[2].abs() <= 0.5);
             prop_assert_eq!(ab[1], b[1] - a[1]);
+            let shifts = image.shifts();
+            let (cab, cba) = (image.shift_code(&a, &b), image.shift_code(&b, &a));
+            prop_assert_eq!(cab, 26 - cba);
+            for k in 0..3 {
+                let shifted = (b[k] - a[k]) + shifts[cab as usize][k];
+                // Equal as numbers (a zero may change sign).
+                prop_assert_eq!(shifted, ab[k]);
+            }
         }
     }
 }

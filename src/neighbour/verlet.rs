@@ -7,6 +7,15 @@ use std::ops::Range;
 
 use super::{CellGrid, Image, norm2};
 
+/// Index bits of a list entry.
+pub const INDEX: u32 = (1 << SHIFT_AT) - 1;
+/// First bit of the image code of a list entry.
+pub const SHIFT_AT: u32 = 26;
+/// Image code bits of a list entry (after `>> SHIFT_AT`).
+pub const SHIFT: u32 = 31;
+/// The largest particle count the entries can index.
+pub const MAX_PARTICLES: usize = INDEX as usize;
+
 /// Builds the lists of the particles in `range` into `offsets` (length
 /// range.len() + 1, relative to the start of `neighbours`) and `neighbours`
 /// (particle indices). Both vectors are cleared first and keep their
@@ -40,7 +49,8 @@ pub fn build(
             for &j in &order[start as usize..end as usize] {
                 let d = image.separation(&xi, &positions[j as usize]);
                 if norm2(&d) < cutoff2 && j as usize != i {
-                    neighbours.push(j);
+                    let code = image.shift_code(&xi, &positions[j as usize]);
+                    neighbours.push(j | code << SHIFT_AT);
                 }
             }
         }
@@ -80,7 +90,10 @@ mod tests {
             &mut neighbours,
         );
         for i in 0..300 {
-            let mut got = neighbours[offsets[i] as usize..offsets[i + 1] as usize].to_vec();
+            let mut got: Vec<u32> = neighbours[offsets[i] as usize..offsets[i + 1] as usize]
+                .iter()
+                .map(|&e| e & INDEX)
+                .collect();
             got.sort_unstable();
             let want: Vec<u32> = (0..300u32)
                 .filter(|&j| {
