@@ -164,8 +164,15 @@ struct Chunk {
     /// `neighbours`), so the gather runs as one flat loop over the entries:
     /// no loop exit per particle to mispredict.
     owner: Vec<u16>,
-    /// Contact state parallel to `neighbours` (used in owner entries only).
-    slots: Vec<Slot>,
+    /// Index into `active` of the contact of each entry, parallel to
+    /// `neighbours` (read only in owner entries flagged in contact): 4 bytes
+    /// per entry, where a parallel `Slot` array (24 bytes) did not fit in
+    /// cache at ν = 0.3.
+    slot_of: Vec<u32>,
+    /// State of the chunk's pair contacts in progress (dense, small).
+    active: Vec<Slot>,
+    /// Free indices of `active`.
+    free: Vec<u32>,
     /// Entries whose contact started at this step; their impact speed is
     /// filled in after the force pass (it needs the partner's half-step
     /// velocity, which the partner's chunk may already have kicked).
@@ -575,7 +582,8 @@ impl Dem {
                         let vj = velocities[j][a] - half_kick * forces[j][a];
                         approach -= (vj - vi) * d[a];
                     }
-                    chunk.slots[e].impact_speed = approach / r;
+                    let slot = chunk.slot_of[e] as usize;
+                    chunk.active[slot].impact_speed = approach / r;
                 }
             });
     }
@@ -687,7 +695,7 @@ impl Dem {
                         self.carry.push((
                             (c * CHUNK + local) as u32,
                             entry & INDEX,
-                            chunk.slots[e],
+                            chunk.active[chunk.slot_of[e] as usize],
                         ));
                     }
                 }
@@ -737,8 +745,9 @@ impl Dem {
                 for (local, w) in chunk.offsets.windows(2).enumerate() {
                     chunk.owner[w[0] as usize..w[1] as usize].fill(local as u16);
                 }
-                chunk.slots.clear();
-                chunk.slots.resize(chunk.neighbours.len(), IDLE_SLOT);
+                chunk.slot_of.resize(chunk.neighbours.len(), 0);
+                chunk.active.clear();
+                chunk.free.clear();
             });
         for &(a, b, slot) in &self.carry {
             let (owner, other) = if a < b { (a, b) } else { (b, a) };
@@ -751,7 +760,8 @@ impl Dem {
             {
                 Some(k) => {
                     chunk.neighbours[range.start + k] |= IN_CONTACT;
-                    chunk.slots[range.start + k] = slot;
+                    chunk.slot_of[range.start + k] = chunk.active.len() as u32;
+                    chunk.active.push(slot);
                 }
                 // Out of the cut-off, hence out of contact at this step: the
                 // contact ends here (the usual path with a zero skin).
@@ -794,19 +804,19 @@ impl Dem {
 
 /// Kick of one chunk by `half_kick` × F, with its sums and finiteness check.
 fn kick(half_kick: f64, f: &[[f64; 3]], v: &mut [[f64; 3]], x: &[[f64; 3]]) -> MotionSums {
-    let mut s = MotionSums {
-        finite: true,
-        ..MotionSums::default()
-    };
+    let mut s = MotionSums::default();
+    let mut check = 0.0;
     for ((v, f), x) in v.iter_mut().zip(f).zip(x) {
         for a in 0..3 {
             v[a] += half_kick * f[a];
             s.velocity[a] += v[a];
         }
         s.speed2 += norm2(v);
-        let all = x[0] + x[1] + x[2] + v[0] + v[1] + v[2];
-        s.finite &= (all + f[0] + f[1] + f[2]).is_finite();
+        // A NaN or infinity anywhere makes the sum non-finite (finite
+        // values of this size cannot overflow it).
+        check += ((x[0] + x[1]) + (x[2] + f[0])) + (f[1] + f[2]);
     }
+    s.finite = (check + s.speed2 + s.velocity[0] + s.velocity[1] + s.velocity[2]).is_finite();
     s
 }
 
@@ -828,7 +838,9 @@ fn forces_of_chunk(
     let Chunk {
         owner,
         neighbours,
-        slots,
+        slot_of,
+        active,
+        free,
         started,
         ended,
         sums: chunk_sums,
@@ -868,20 +880,33 @@ fn forces_of_chunk(
             if j > i {
                 if *entry & IN_CONTACT == 0 {
                     *entry |= IN_CONTACT;
-                    slots[e] = Slot {
+                    let slot = Slot {
                         start_step: k.step,
                         impact_speed: f64::NAN,
                         peak_overlap: overlap,
                     };
+                    slot_of[e] = match free.pop() {
+                        Some(free) => {
+                            active[free as usize] = slot;
+                            free
+                        }
+                        None => {
+                            active.push(slot);
+                            active.len() as u32 - 1
+                        }
+                    };
                     started.push(e as u32);
                     sums.pairs_started += 1;
-                } else if overlap > slots[e].peak_overlap {
-                    slots[e].peak_overlap = overlap;
+                } else {
+                    let slot = &mut active[slot_of[e] as usize];
+                    slot.peak_overlap = slot.peak_overlap.max(overlap);
                 }
             }
         } else if *entry & IN_CONTACT != 0 {
             *entry &= !IN_CONTACT;
-            ended.push(k.record(ids[i], Partner::Particle(ids[j]), &slots[e]));
+            let slot = slot_of[e];
+            ended.push(k.record(ids[i], Partner::Particle(ids[j]), &active[slot as usize]));
+            free.push(slot);
         }
     }
     if k.walled.iter().any(|&w| w) {
