@@ -45,7 +45,11 @@ fn crossing(t0: f64, o0: f64, t1: f64, o1: f64) -> f64 {
 /// relative speed `speed` [m/s] with impact parameter `b` [m]: twice the
 /// time the radial motion μ ṙ²/2 + φ(r) + μ v² b² / (2 r²) = μ v²/2 spends
 /// between r = 2R and its turning point (for b = 0 this is
-/// `ContactLaw::duration`; for b > 0 the centrifugal term lengthens it).
+/// `ContactLaw::duration`). For b > 0 it is *shorter* than the head-on
+/// duration t_c(v_n) at the normal speed v_n = v sqrt(1 − b²/(2R)²): inside
+/// the contact 1 − b²/r² < 1 − b²/(2R)², so the centrifugal term acts as an
+/// extra repulsion growing with the overlap (see
+/// `oblique_duration_is_shorter_than_at_the_normal_speed`).
 /// Quadrature with r = r_min + (2R − r_min) s², which removes the
 /// turning-point singularity; midpoint rule on 2·10^5 points.
 fn exact_pair_duration(speed: f64, b: f64) -> f64 {
@@ -277,6 +281,33 @@ fn oblique_impact_converges_to_the_exact_solution() {
     assert!(p_cross > 1.7, "crossing duration order {p_cross}");
     let p_e = order(coarse[2], fine[2], 25.0, 100.0);
     assert!(p_e > 1.7, "restitution order {p_e}: {coarse:?} {fine:?}");
+}
+
+/// Regression of a sign slip in `notes/dem.md` (which said "3.7e-3
+/// longer"): the exact oblique duration is shorter than t_c(v_n). Reference
+/// values from an independent integration of μ r̈ = k (2R − r)^{3/2} r̂ in
+/// the plane (RK4 from the touch, t_c(v_n)/20000 per step, exit crossing
+/// interpolated), which agrees with this quadrature to 1e-7; the 2 m/s
+/// rows also match a third integration (−0.17 %, −0.79 %, −3.1 %).
+#[test]
+fn oblique_duration_is_shorter_than_at_the_normal_speed() {
+    let c = constants();
+    let d = 2.0 * c.radius;
+    // (relative speed [m/s], b / R, exact / t_c(v_n) − 1 from the integration)
+    for (speed, b_over_r, reference) in [
+        (0.5, 1.2, -3.6920e-3),
+        (2.0, 0.5, -1.7343e-3),
+        (2.0, 1.0, -7.8625e-3),
+        (2.0, 1.6, -3.0774e-2),
+    ] {
+        let b = b_over_r * c.radius;
+        let normal = speed * (1.0 - b * b / (d * d)).sqrt();
+        let ratio = exact_pair_duration(speed, b) / c.pair.duration(normal) - 1.0;
+        assert!(
+            (ratio - reference).abs() < 2e-6,
+            "v = {speed}, b = {b_over_r} R: {ratio:e} vs {reference:e}"
+        );
+    }
 }
 
 #[test]
