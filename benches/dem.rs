@@ -102,6 +102,7 @@ fn on_cpu_seconds() -> f64 {
 /// A/B runs of two builds: for each (ν, threads), `reps` blocks of `steps`
 /// steps (default 5 × 200) after the warm-up; prints the median wall rate
 /// and the rate per on-CPU second of the whole process (all threads).
+/// `DEM_THREADS=1,2` and `DEM_SKIN=0.25` (diameters) choose the engines.
 fn quick(spec: &str) {
     let mut parts = spec
         .split(',')
@@ -115,9 +116,19 @@ fn quick(spec: &str) {
                 .collect()
         })
         .unwrap_or_else(|_| vec![1, 2]);
+    let skins: Vec<f64> = std::env::var("DEM_SKIN")
+        .map(|t| {
+            t.split(',')
+                .map(|x| x.trim().parse().expect("DEM_SKIN"))
+                .collect()
+        })
+        .unwrap_or_else(|_| vec![0.25]);
     for nu in [0.1, 0.3] {
-        for &t in &threads {
-            let (mut dem, n) = engine(nu, t, 0.25, 1);
+        for (&t, &skin) in threads
+            .iter()
+            .flat_map(|t| skins.iter().map(move |s| (t, s)))
+        {
+            let (mut dem, n) = engine(nu, t, skin, 1);
             let mut wall = Vec::new();
             let mut cpu = Vec::new();
             for _ in 0..reps {
@@ -143,7 +154,7 @@ fn quick(spec: &str) {
                     (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3)
                 });
             println!(
-                "nu {nu} threads {t}: {:.3e} particle-steps/s wall, {:.3e} per on-CPU s \
+                "nu {nu} threads {t} skin {skin}: {:.3e} particle-steps/s wall, {:.3e} per on-CPU s \
                  (CPU/wall {:.2}), rebuilds {}, state {hash:016x}",
                 median(&mut wall),
                 median(&mut cpu),

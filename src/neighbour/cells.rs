@@ -108,6 +108,26 @@ impl CellGrid {
     /// each (x, y) column of the stencil is one range unless it wraps: a
     /// list build loops over 9 ranges instead of 27 mostly empty cells.
     pub fn stencil_runs(&self, cell: usize, out: &mut [(u32, u32); 18]) -> usize {
+        let d = self.dims;
+        let c = [cell / (d[1] * d[2]), (cell / d[2]) % d[1], cell % d[2]];
+        if (0..3).all(|a| c[a] >= 1 && c[a] + 1 < d[a]) {
+            // Interior cell (the common case): nine columns, no wrap.
+            let mut runs = 0;
+            for dx in [-1isize, 0, 1] {
+                for dy in [-1isize, 0, 1] {
+                    let middle = cell as isize + (dx * d[1] as isize + dy) * d[2] as isize;
+                    let range = (
+                        self.start[middle as usize - 1],
+                        self.start[middle as usize + 2],
+                    );
+                    if range.0 < range.1 {
+                        out[runs] = range;
+                        runs += 1;
+                    }
+                }
+            }
+            return runs;
+        }
         let mut cells = [0u32; 27];
         let n = self.stencil(cell, &mut cells);
         let mut runs = 0;
@@ -200,8 +220,33 @@ mod tests {
         cells.sort_unstable();
         cells.dedup();
         assert_eq!(cells.len(), 12);
-        // The runs list the same members in the same order as the cells.
-        for cell in 0..24 {
+        // The runs list the same members in the same order as the cells,
+        // on this grid and on one with interior cells.
+        let big = Boundaries {
+            lengths: [5.0, 4.0, 6.0],
+            periodic: [true, false, true],
+            piston: None,
+        };
+        let mut rng_grid = CellGrid::new(&big, 1.0);
+        let scattered: Vec<[f64; 3]> = (0..200)
+            .map(|k| {
+                let t = k as f64 * 0.618_034;
+                [
+                    (t * 7.0).fract() * 5.0,
+                    (t * 3.0).fract() * 4.0,
+                    t.fract() * 6.0,
+                ]
+            })
+            .collect();
+        rng_grid.bin(&scattered);
+        for (grid, cells) in [(&grid, 24), (&rng_grid, 120)] {
+            check_runs(grid, cells);
+        }
+    }
+
+    fn check_runs(grid: &CellGrid, cells: usize) {
+        let mut out = [0u32; 27];
+        for cell in 0..cells {
             let n = grid.stencil(cell, &mut out);
             let by_cell: Vec<u32> = out[..n]
                 .iter()
