@@ -102,7 +102,8 @@ fn on_cpu_seconds() -> f64 {
 /// A/B runs of two builds: for each (ν, threads), `reps` blocks of `steps`
 /// steps (default 5 × 200) after the warm-up; prints the median wall rate
 /// and the rate per on-CPU second of the whole process (all threads).
-/// `DEM_THREADS=1,2` and `DEM_SKIN=0.25` (diameters) choose the engines.
+/// `DEM_THREADS=1,2`, `DEM_SKIN=0.25` (diameters) and `DEM_SORT=1`
+/// (`sort_every`) choose the engines.
 fn quick(spec: &str) {
     let mut parts = spec
         .split(',')
@@ -123,12 +124,13 @@ fn quick(spec: &str) {
                 .collect()
         })
         .unwrap_or_else(|_| vec![0.25]);
+    let sort_every: u32 = std::env::var("DEM_SORT").map_or(1, |s| s.parse().expect("DEM_SORT"));
     for nu in [0.1, 0.3] {
         for (&t, &skin) in threads
             .iter()
             .flat_map(|t| skins.iter().map(move |s| (t, s)))
         {
-            let (mut dem, n) = engine(nu, t, skin, 1);
+            let (mut dem, n) = engine(nu, t, skin, sort_every);
             let mut wall = Vec::new();
             let mut cpu = Vec::new();
             for _ in 0..reps {

@@ -101,6 +101,17 @@ impl CellGrid {
         &self.members
     }
 
+    /// Whether no member of the stencil of `cell` can be nearer through a
+    /// periodic image than directly, for centres wrapped into the box: on
+    /// every periodic axis the cell is at least one cell from both ends and
+    /// the axis has 7 cells or more (stencil members then lie within 3 of
+    /// them, less than half a box length).
+    pub fn image_free(&self, cell: usize) -> bool {
+        let d = self.dims;
+        let c = [cell / (d[1] * d[2]), (cell / d[2]) % d[1], cell % d[2]];
+        (0..3).all(|a| !self.periodic[a] || (d[a] >= 7 && c[a] >= 1 && c[a] + 2 <= d[a]))
+    }
+
     /// Writes the members of the distinct cells adjacent to `cell` (itself
     /// included) into `out` as ranges of [`Self::order`], in the order of
     /// [`Self::stencil`], and returns how many ranges there are (≤ 18).

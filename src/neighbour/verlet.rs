@@ -37,20 +37,37 @@ pub fn build(
     // Particles sorted by cell come in runs of one cell: reuse its stencil.
     let mut stencil_of = usize::MAX;
     let mut n = 0;
+    let mut image_free = false;
+    // Code of the zero shift.
+    let unshifted = 13 << SHIFT_AT;
     let order = grid.order();
     for i in range {
         let xi = positions[i];
         let cell = grid.cell_of(i);
         if cell != stencil_of {
             n = grid.stencil_runs(cell, &mut runs);
+            image_free = grid.image_free(cell);
             stencil_of = cell;
         }
         for &(start, end) in &runs[..n] {
-            for &j in &order[start as usize..end as usize] {
-                let d = image.separation(&xi, &positions[j as usize]);
-                if norm2(&d) < cutoff2 && j as usize != i {
-                    let code = image.shift_code(&xi, &positions[j as usize]);
-                    neighbours.push(j | code << SHIFT_AT);
+            let members = &order[start as usize..end as usize];
+            if image_free {
+                // No member can be nearer through a periodic image: the plain
+                // difference is what `Image::separation` would return.
+                for &j in members {
+                    let xj = &positions[j as usize];
+                    let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+                    if norm2(&d) < cutoff2 && j as usize != i {
+                        neighbours.push(j | unshifted);
+                    }
+                }
+            } else {
+                for &j in members {
+                    let d = image.separation(&xi, &positions[j as usize]);
+                    if norm2(&d) < cutoff2 && j as usize != i {
+                        let code = image.shift_code(&xi, &positions[j as usize]);
+                        neighbours.push(j | code << SHIFT_AT);
+                    }
                 }
             }
         }
@@ -66,22 +83,31 @@ mod tests {
 
     #[test]
     fn lists_match_brute_force() {
-        let boundaries = Boundaries {
-            lengths: [5.0, 4.0, 6.0],
-            periodic: [true, false, true],
-            piston: None,
-        };
+        // A small box (every cell needs the image test) and a larger one
+        // (interior cells take the image-free path).
+        for lengths in [[5.0, 4.0, 6.0], [9.0, 4.0, 10.0]] {
+            check_lists(Boundaries {
+                lengths,
+                periodic: [true, false, true],
+                piston: None,
+            });
+        }
+    }
+
+    fn check_lists(boundaries: Boundaries) {
+        let n = 300;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let positions: Vec<[f64; 3]> = (0..300)
+        let positions: Vec<[f64; 3]> = (0..n)
             .map(|_| std::array::from_fn(|a| rng.random_range(0.0..boundaries.lengths[a])))
             .collect();
         let cutoff = 1.2;
         let mut grid = CellGrid::new(&boundaries, cutoff);
         grid.bin(&positions);
         let image = Image::new(&boundaries);
+        let shifts = image.shifts();
         let (mut offsets, mut neighbours) = (Vec::new(), Vec::new());
         build(
-            0..300,
+            0..n,
             &positions,
             &grid,
             &image,
@@ -89,13 +115,20 @@ mod tests {
             &mut offsets,
             &mut neighbours,
         );
-        for i in 0..300 {
-            let mut got: Vec<u32> = neighbours[offsets[i] as usize..offsets[i + 1] as usize]
-                .iter()
-                .map(|&e| e & INDEX)
-                .collect();
+        for i in 0..n {
+            let entries = &neighbours[offsets[i] as usize..offsets[i + 1] as usize];
+            for &e in entries {
+                // The stored image code reproduces the minimum image.
+                let (xi, xj) = (&positions[i], &positions[(e & INDEX) as usize]);
+                let shift = shifts[(e >> SHIFT_AT & SHIFT) as usize];
+                let want = image.separation(xi, xj);
+                for a in 0..3 {
+                    assert_eq!((xj[a] - xi[a]) + shift[a], want[a], "pair {i} {e}");
+                }
+            }
+            let mut got: Vec<u32> = entries.iter().map(|&e| e & INDEX).collect();
             got.sort_unstable();
-            let want: Vec<u32> = (0..300u32)
+            let want: Vec<u32> = (0..n as u32)
                 .filter(|&j| {
                     j as usize != i
                         && norm2(&image.separation(&positions[i], &positions[j as usize]))
