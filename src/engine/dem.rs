@@ -14,9 +14,14 @@
 //! 3. forces (per particle, a *gather*): each particle sums the forces of its
 //!    own list in list order, then its wall forces; it also sums half of each
 //!    pair's elastic energy and virial, and tracks the contacts it owns (the
-//!    lower index of the pair);
-//! 4. kick (per particle): v ← v + (dt/2) F/m, with per-chunk sums of the
-//!    kinetic energy and momentum and a finiteness check.
+//!    lower index of the pair). A chunk's gather is one flat loop over its
+//!    list entries (an owner index per entry), and the chunk is kicked
+//!    (v ← v + (dt/2) F/m, with per-chunk sums of the kinetic energy and
+//!    momentum and a finiteness check) as soon as its forces are done, in
+//!    the same task: no separate sweep for the final kick;
+//! 4. impact speeds of the contacts started at this step, from the
+//!    half-step velocities v − (dt/2) F/m of both partners (a partner in
+//!    another chunk may have been kicked already during step 3).
 //!
 //! # Determinism
 //!
@@ -24,7 +29,9 @@
 //! the number of threads; every sum runs sequentially inside a chunk, and
 //! chunk sums are added sequentially in chunk order. Each pair force is
 //! computed twice (by each partner) from exactly antisymmetric separations
-//! ([`Image::separation`]), so the two copies cancel bit for bit. Results are
+//! (x_j − x_i) + s L, with the image s stored in the list entry at the build
+//! ([`Image::shift_code`]; the partner's entry holds −s), so the two copies
+//! cancel bit for bit. Results are
 //! therefore bit-identical for any thread count and any run with the same
 //! initial state.
 //!
@@ -36,7 +43,8 @@
 //! (the pre-contact speed when nothing else acted); its peak overlap is the
 //! largest overlap seen at a step. The owner of a pair contact flags it in
 //! the high bit of its list entry, so contact bookkeeping costs nothing for
-//! pairs that do not touch.
+//! pairs that do not touch; the contact's state lives in a small dense
+//! per-chunk vector, indexed from a `u32` per entry.
 //!
 //! # Memory
 //!
