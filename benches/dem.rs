@@ -5,7 +5,12 @@
 //! (particles sorted by cell at each list rebuild or never; 1 thread).
 //! Each engine is warmed up for 300 steps (contacts in steady state) first.
 //!
-//! `CARGO_TARGET_DIR=/work/target-dem cargo bench --bench dem`
+//! `CARGO_TARGET_DIR=/work/target-dem2 cargo bench --bench dem`
+//!
+//! For A/B runs of two builds on a shared machine, `DEM_QUICK=5,200` runs
+//! the bench binary as a plain timing loop instead (see [`quick`]): wall and
+//! on-CPU rates, CPU/wall, and a hash of the final state (equal hashes =
+//! bit-identical runs).
 
 use criterion::{Criterion, Throughput, criterion_group};
 use softgran::derived::Derived;
