@@ -14,9 +14,14 @@
 //! 3. forces (per particle, a *gather*): each particle sums the forces of its
 //!    own list in list order, then its wall forces; it also sums half of each
 //!    pair's elastic energy and virial, and tracks the contacts it owns (the
-//!    lower index of the pair);
-//! 4. kick (per particle): v ← v + (dt/2) F/m, with per-chunk sums of the
-//!    kinetic energy and momentum and a finiteness check.
+//!    lower index of the pair). A chunk's gather is one flat loop over its
+//!    list entries (an owner index per entry), and the chunk is kicked
+//!    (v ← v + (dt/2) F/m, with per-chunk sums of the kinetic energy and
+//!    momentum and a finiteness check) as soon as its forces are done, in
+//!    the same task: no separate sweep for the final kick;
+//! 4. impact speeds of the contacts started at this step, from the
+//!    half-step velocities v − (dt/2) F/m of both partners (a partner in
+//!    another chunk may have been kicked already during step 3).
 //!
 //! # Determinism
 //!
@@ -24,7 +29,9 @@
 //! the number of threads; every sum runs sequentially inside a chunk, and
 //! chunk sums are added sequentially in chunk order. Each pair force is
 //! computed twice (by each partner) from exactly antisymmetric separations
-//! ([`Image::separation`]), so the two copies cancel bit for bit. Results are
+//! (x_j − x_i) + s L, with the image s stored in the list entry at the build
+//! ([`Image::shift_code`]; the partner's entry holds −s), so the two copies
+//! cancel bit for bit. Results are
 //! therefore bit-identical for any thread count and any run with the same
 //! initial state.
 //!
@@ -36,7 +43,8 @@
 //! (the pre-contact speed when nothing else acted); its peak overlap is the
 //! largest overlap seen at a step. The owner of a pair contact flags it in
 //! the high bit of its list entry, so contact bookkeeping costs nothing for
-//! pairs that do not touch.
+//! pairs that do not touch; the contact's state lives in a small dense
+//! per-chunk vector, indexed from a `u32` per entry.
 //!
 //! # Memory
 //!
@@ -59,8 +67,8 @@ pub const CHUNK: usize = 512;
 
 /// High bit of a list entry: the pair is in contact (set only in the owner's entry).
 const IN_CONTACT: u32 = 1 << 31;
-/// Index bits of a list entry.
-const INDEX: u32 = !IN_CONTACT;
+/// Index bits of a list entry (bits 26..31 hold the pair's image code).
+const INDEX: u32 = verlet::INDEX;
 /// `Slot::start_step` of no contact.
 const IDLE: u64 = u64::MAX;
 
@@ -160,8 +168,23 @@ struct Chunk {
     /// List of local particle k: neighbours[offsets[k]..offsets[k + 1]].
     offsets: Vec<u32>,
     neighbours: Vec<u32>,
-    /// Contact state parallel to `neighbours` (used in owner entries only).
-    slots: Vec<Slot>,
+    /// Local index of the particle whose list holds each entry (parallel to
+    /// `neighbours`), so the gather runs as one flat loop over the entries:
+    /// no loop exit per particle to mispredict.
+    owner: Vec<u16>,
+    /// Index into `active` of the contact of each entry, parallel to
+    /// `neighbours` (read only in owner entries flagged in contact): 4 bytes
+    /// per entry, where a parallel `Slot` array (24 bytes) did not fit in
+    /// cache at ν = 0.3.
+    slot_of: Vec<u32>,
+    /// State of the chunk's pair contacts in progress (dense, small).
+    active: Vec<Slot>,
+    /// Free indices of `active`.
+    free: Vec<u32>,
+    /// Entries whose contact started at this step; their impact speed is
+    /// filled in after the force pass (it needs the partner's half-step
+    /// velocity, which the partner's chunk may already have kicked).
+    started: Vec<u32>,
     /// Contacts that ended during the current step.
     ended: Vec<ContactRecord>,
     sums: ForceSums,
@@ -171,6 +194,8 @@ struct Chunk {
 #[derive(Debug, Clone, Copy)]
 struct Kernel {
     image: Image,
+    /// Image shifts by list-entry code ([`Image::shifts`]).
+    shifts: [[f64; 3]; 32],
     radius: f64,
     diameter: f64,
     diameter2: f64,
@@ -263,9 +288,10 @@ impl Dem {
                 config.dt
             )));
         }
-        if n >= INDEX as usize {
+        if n >= verlet::MAX_PARTICLES {
             return Err(Error::Internal(format!(
-                "DEM supports fewer than {INDEX} particles, got {n}"
+                "DEM supports fewer than {} particles, got {n}",
+                verlet::MAX_PARTICLES
             )));
         }
         let diameter = 2.0 * system.constants.radius;
@@ -325,8 +351,7 @@ impl Dem {
         let pool = Arc::clone(&dem.pool);
         pool.install(|| {
             dem.rebuild();
-            dem.force_pass();
-            dem.kick_pass(0.0);
+            dem.force_pass(0.0);
         });
         dem.reduce(0.0)?;
         Ok(dem)
@@ -461,8 +486,7 @@ impl Dem {
             if moved2.is_nan() || moved2 > half_skin * half_skin {
                 self.rebuild();
             }
-            self.force_pass();
-            self.kick_pass(half_kick);
+            self.force_pass(half_kick);
         });
         self.reduce(previous_piston_force)
     }
@@ -503,6 +527,7 @@ impl Dem {
         let diameter = 2.0 * self.constants.radius;
         Kernel {
             image: self.image,
+            shifts: self.image.shifts(),
             radius: self.constants.radius,
             diameter,
             diameter2: diameter * diameter,
@@ -519,54 +544,67 @@ impl Dem {
     }
 
     /// Forces at the current positions, with elastic energy, virial and
-    /// contact bookkeeping.
-    fn force_pass(&mut self) {
+    /// contact bookkeeping, fused with the final kick by `half_kick` × F
+    /// (0 just to take sums) and its per-chunk sums: a chunk's forces are
+    /// final once its own gather is done, so the kick needs no second sweep.
+    fn force_pass(&mut self, half_kick: f64) {
         let kernel = self.kernel();
         let positions = &self.positions;
-        let velocities = &self.velocities;
         let ids = &self.ids;
         self.forces
             .par_chunks_mut(CHUNK)
+            .zip(self.velocities.par_chunks_mut(CHUNK))
             .zip(self.wall_slots.par_chunks_mut(CHUNK))
             .zip(self.chunks.par_iter_mut())
+            .zip(self.motion.par_iter_mut())
             .enumerate()
-            .for_each(|(c, ((forces, walls), chunk))| {
+            .for_each(|(c, ((((forces, velocities), walls), chunk), motion))| {
+                let base = c * CHUNK;
                 forces_of_chunk(
-                    &kernel,
-                    c * CHUNK,
-                    chunk,
-                    forces,
-                    walls,
-                    positions,
-                    velocities,
-                    ids,
+                    &kernel, base, chunk, forces, velocities, walls, positions, ids,
                 );
+                *motion = kick(
+                    half_kick,
+                    forces,
+                    velocities,
+                    &positions[base..base + forces.len()],
+                );
+            });
+        // Impact speeds of the contacts started at this step, from the
+        // half-step velocities v − (dt/2) F/m (all kicks are done now).
+        let (velocities, forces, image) = (&self.velocities, &self.forces, &kernel.image);
+        self.chunks
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(_, chunk)| !chunk.started.is_empty())
+            .for_each(|(c, chunk)| {
+                for &e in &chunk.started {
+                    let e = e as usize;
+                    let i = c * CHUNK + chunk.owner[e] as usize;
+                    let j = (chunk.neighbours[e] & INDEX) as usize;
+                    let d = image.separation(&positions[i], &positions[j]);
+                    let r = norm2(&d).sqrt();
+                    let mut approach = 0.0;
+                    for a in 0..3 {
+                        let vi = velocities[i][a] - half_kick * forces[i][a];
+                        let vj = velocities[j][a] - half_kick * forces[j][a];
+                        approach -= (vj - vi) * d[a];
+                    }
+                    let slot = chunk.slot_of[e] as usize;
+                    chunk.active[slot].impact_speed = approach / r;
+                }
             });
     }
 
-    /// Kick by `half_kick` × F (0 just to take sums), with per-chunk sums.
+    /// Kick by `half_kick` × F (0 just to take sums), with per-chunk sums
+    /// (without a force pass: after a velocity rescale).
     fn kick_pass(&mut self, half_kick: f64) {
         self.velocities
             .par_chunks_mut(CHUNK)
             .zip(self.forces.par_chunks(CHUNK))
             .zip(self.positions.par_chunks(CHUNK))
             .zip(self.motion.par_iter_mut())
-            .for_each(|(((v, f), x), sums)| {
-                let mut s = MotionSums {
-                    finite: true,
-                    ..MotionSums::default()
-                };
-                for k in 0..v.len() {
-                    for a in 0..3 {
-                        v[k][a] += half_kick * f[k][a];
-                        s.velocity[a] += v[k][a];
-                    }
-                    s.speed2 += norm2(&v[k]);
-                    let all = x[k][0] + x[k][1] + x[k][2] + v[k][0] + v[k][1] + v[k][2];
-                    s.finite &= (all + f[k][0] + f[k][1] + f[k][2]).is_finite();
-                }
-                *sums = s;
-            });
+            .for_each(|(((v, f), x), sums)| *sums = kick(half_kick, f, v, x));
     }
 
     /// Sequential reduction of the chunk sums into [`Thermo`]; collects the
@@ -665,7 +703,7 @@ impl Dem {
                         self.carry.push((
                             (c * CHUNK + local) as u32,
                             entry & INDEX,
-                            chunk.slots[e],
+                            chunk.active[chunk.slot_of[e] as usize],
                         ));
                     }
                 }
@@ -711,8 +749,13 @@ impl Dem {
                     &mut chunk.offsets,
                     &mut chunk.neighbours,
                 );
-                chunk.slots.clear();
-                chunk.slots.resize(chunk.neighbours.len(), IDLE_SLOT);
+                chunk.owner.resize(chunk.neighbours.len(), 0);
+                for (local, w) in chunk.offsets.windows(2).enumerate() {
+                    chunk.owner[w[0] as usize..w[1] as usize].fill(local as u16);
+                }
+                chunk.slot_of.resize(chunk.neighbours.len(), 0);
+                chunk.active.clear();
+                chunk.free.clear();
             });
         for &(a, b, slot) in &self.carry {
             let (owner, other) = if a < b { (a, b) } else { (b, a) };
@@ -721,11 +764,12 @@ impl Dem {
             let range = chunk.offsets[local] as usize..chunk.offsets[local + 1] as usize;
             match chunk.neighbours[range.clone()]
                 .iter()
-                .position(|&j| j == other)
+                .position(|&j| j & INDEX == other)
             {
                 Some(k) => {
                     chunk.neighbours[range.start + k] |= IN_CONTACT;
-                    chunk.slots[range.start + k] = slot;
+                    chunk.slot_of[range.start + k] = chunk.active.len() as u32;
+                    chunk.active.push(slot);
                 }
                 // Out of the cut-off, hence out of contact at this step: the
                 // contact ends here (the usual path with a zero skin).
@@ -766,101 +810,170 @@ impl Dem {
     }
 }
 
+/// Kick of one chunk by `half_kick` × F, with its sums and finiteness check.
+fn kick(half_kick: f64, f: &[[f64; 3]], v: &mut [[f64; 3]], x: &[[f64; 3]]) -> MotionSums {
+    let mut s = MotionSums::default();
+    let mut check = 0.0;
+    for ((v, f), x) in v.iter_mut().zip(f).zip(x) {
+        for a in 0..3 {
+            v[a] += half_kick * f[a];
+            s.velocity[a] += v[a];
+        }
+        s.speed2 += norm2(v);
+        // A NaN or infinity anywhere makes the sum non-finite (finite
+        // values of this size cannot overflow it).
+        check += ((x[0] + x[1]) + (x[2] + f[0])) + (f[1] + f[2]);
+    }
+    s.finite = (check + s.speed2 + s.velocity[0] + s.velocity[1] + s.velocity[2]).is_finite();
+    s
+}
+
 /// The gather of one chunk: forces, energies, virial, contact bookkeeping.
+/// One flat loop over the chunk's list entries (each particle's forces still
+/// summed in its own list order, then its walls).
 #[allow(clippy::too_many_arguments)]
 fn forces_of_chunk(
     k: &Kernel,
     base: usize,
     chunk: &mut Chunk,
     forces: &mut [[f64; 3]],
+    velocities: &[[f64; 3]],
     walls: &mut [[WallSlot; 3]],
     positions: &[[f64; 3]],
-    velocities: &[[f64; 3]],
     ids: &[u32],
 ) {
     let mut sums = ForceSums::default();
     let Chunk {
-        offsets,
+        owner,
         neighbours,
-        slots,
+        slot_of,
+        active,
+        free,
+        started,
         ended,
         sums: chunk_sums,
+        ..
     } = chunk;
-    for (local, force) in forces.iter_mut().enumerate() {
+    started.clear();
+    forces.fill([0.0; 3]);
+    let mut elastic = 0.0;
+    let mut virial = 0.0;
+    for (e, (entry, &local)) in neighbours.iter_mut().zip(owner.iter()).enumerate() {
+        let local = local as usize;
         let i = base + local;
-        let xi = positions[i];
-        let mut f = [0.0f64; 3];
-        let mut elastic = 0.0;
-        let mut virial = 0.0;
-        let range = offsets[local] as usize..offsets[local + 1] as usize;
-        for e in range {
-            let entry = neighbours[e];
-            let j = (entry & INDEX) as usize;
-            let d = k.image.separation(&xi, &positions[j]);
-            let r2 = norm2(&d);
-            if r2 < k.diameter2 {
-                // Eq. 2: F = k δ^{3/2} along the line of centres, pushing i away from j.
-                let r = r2.sqrt();
-                let overlap = k.diameter - r;
-                let root = overlap.sqrt();
-                let magnitude = k.pair_stiffness * overlap * root;
-                let s = magnitude / r;
-                f[0] -= s * d[0];
-                f[1] -= s * d[1];
-                f[2] -= s * d[2];
-                // Half of each pair's (2/5) k δ^{5/2} and r·F: the partner adds the other half.
-                elastic += 0.2 * magnitude * overlap;
-                virial += 0.5 * magnitude * r;
-                if j > i {
-                    if entry & IN_CONTACT == 0 {
-                        neighbours[e] = entry | IN_CONTACT;
-                        let vi = velocities[i];
-                        let vj = velocities[j];
-                        let approach = -((vj[0] - vi[0]) * d[0]
-                            + (vj[1] - vi[1]) * d[1]
-                            + (vj[2] - vi[2]) * d[2])
-                            / r;
-                        slots[e] = Slot {
-                            start_step: k.step,
-                            impact_speed: approach,
-                            peak_overlap: overlap,
-                        };
-                        sums.pairs_started += 1;
-                    } else if overlap > slots[e].peak_overlap {
-                        slots[e].peak_overlap = overlap;
-                    }
+        let j = (*entry & INDEX) as usize;
+        // The pair's image, stored at the list build: no minimum-image test.
+        let shift = &k.shifts[((*entry >> verlet::SHIFT_AT) & verlet::SHIFT) as usize];
+        let (xi, xj) = (&positions[i], &positions[j]);
+        let d = [
+            (xj[0] - xi[0]) + shift[0],
+            (xj[1] - xi[1]) + shift[1],
+            (xj[2] - xi[2]) + shift[2],
+        ];
+        let r2 = norm2(&d);
+        if r2 < k.diameter2 {
+            // Eq. 2: F = k δ^{3/2} along the line of centres, pushing i away from j.
+            let r = r2.sqrt();
+            let overlap = k.diameter - r;
+            let root = overlap.sqrt();
+            let magnitude = k.pair_stiffness * overlap * root;
+            let s = magnitude / r;
+            let f = &mut forces[local];
+            f[0] -= s * d[0];
+            f[1] -= s * d[1];
+            f[2] -= s * d[2];
+            // Half of each pair's (2/5) k δ^{5/2} and r·F: the partner adds the other half.
+            elastic += 0.2 * magnitude * overlap;
+            virial += 0.5 * magnitude * r;
+            if j > i {
+                if *entry & IN_CONTACT == 0 {
+                    *entry |= IN_CONTACT;
+                    let slot = Slot {
+                        start_step: k.step,
+                        impact_speed: f64::NAN,
+                        peak_overlap: overlap,
+                    };
+                    slot_of[e] = match free.pop() {
+                        Some(free) => {
+                            active[free as usize] = slot;
+                            free
+                        }
+                        None => {
+                            active.push(slot);
+                            active.len() as u32 - 1
+                        }
+                    };
+                    started.push(e as u32);
+                    sums.pairs_started += 1;
+                } else {
+                    let slot = &mut active[slot_of[e] as usize];
+                    slot.peak_overlap = slot.peak_overlap.max(overlap);
                 }
-            } else if entry & IN_CONTACT != 0 {
-                neighbours[e] = entry & INDEX;
-                ended.push(k.record(ids[i], Partner::Particle(ids[j]), &slots[e]));
             }
+        } else if *entry & IN_CONTACT != 0 {
+            *entry &= !IN_CONTACT;
+            let slot = slot_of[e];
+            ended.push(k.record(ids[i], Partner::Particle(ids[j]), &active[slot as usize]));
+            free.push(slot);
         }
-        for a in 0..3 {
-            if !k.walled[a] {
-                continue;
-            }
-            let (lower, lower_speed) = match k.piston {
-                Some((axis, speed)) if axis == a => (speed * k.time, speed),
-                _ => (0.0, 0.0),
-            };
-            let below = xi[a] - lower;
-            let above = k.lengths[a] - xi[a];
-            let upper = above < below;
-            let h = if upper { above } else { below };
-            let ws = &mut walls[local][a];
-            if h < k.radius {
-                // Sphere–wall Hertz law, k_wall = 2 sqrt(R) E / (3 (1 − σ²)), δ_w = R − h.
-                let overlap = k.radius - h;
-                let root = overlap.sqrt();
-                let magnitude = k.wall_stiffness * overlap * root;
-                f[a] += if upper { -magnitude } else { magnitude };
-                elastic += 0.4 * magnitude * overlap;
-                virial += magnitude * h;
-                if !upper && lower_speed != 0.0 {
-                    sums.piston_force += magnitude;
+    }
+    if k.walled.iter().any(|&w| w) {
+        for (local, f) in forces.iter_mut().enumerate() {
+            let i = base + local;
+            let xi = positions[i];
+            for a in 0..3 {
+                if !k.walled[a] {
+                    continue;
                 }
-                if ws.slot.start_step != IDLE && ws.upper != upper {
-                    // Cannot happen with walls two diameters apart; kept total.
+                let (lower, lower_speed) = match k.piston {
+                    Some((axis, speed)) if axis == a => (speed * k.time, speed),
+                    _ => (0.0, 0.0),
+                };
+                let below = xi[a] - lower;
+                let above = k.lengths[a] - xi[a];
+                let upper = above < below;
+                let h = if upper { above } else { below };
+                let ws = &mut walls[local][a];
+                if h < k.radius {
+                    // Sphere–wall Hertz law, k_wall = 2 sqrt(R) E / (3 (1 − σ²)), δ_w = R − h.
+                    let overlap = k.radius - h;
+                    let root = overlap.sqrt();
+                    let magnitude = k.wall_stiffness * overlap * root;
+                    f[a] += if upper { -magnitude } else { magnitude };
+                    elastic += 0.4 * magnitude * overlap;
+                    virial += magnitude * h;
+                    if !upper && lower_speed != 0.0 {
+                        sums.piston_force += magnitude;
+                    }
+                    if ws.slot.start_step != IDLE && ws.upper != upper {
+                        // Cannot happen with walls two diameters apart; kept total.
+                        ended.push(k.record(
+                            ids[i],
+                            Partner::Wall {
+                                axis: a as u8,
+                                upper: ws.upper,
+                            },
+                            &ws.slot,
+                        ));
+                        ws.slot.start_step = IDLE;
+                    }
+                    if ws.slot.start_step == IDLE {
+                        // The chunk is not kicked yet: v is the half-step velocity.
+                        let v = velocities[local][a];
+                        let approach = if upper { v } else { lower_speed - v };
+                        *ws = WallSlot {
+                            slot: Slot {
+                                start_step: k.step,
+                                impact_speed: approach,
+                                peak_overlap: overlap,
+                            },
+                            upper,
+                        };
+                        sums.walls_started += 1;
+                    } else if overlap > ws.slot.peak_overlap {
+                        ws.slot.peak_overlap = overlap;
+                    }
+                } else if ws.slot.start_step != IDLE {
                     ended.push(k.record(
                         ids[i],
                         Partner::Wall {
@@ -871,36 +984,10 @@ fn forces_of_chunk(
                     ));
                     ws.slot.start_step = IDLE;
                 }
-                if ws.slot.start_step == IDLE {
-                    let v = velocities[i][a];
-                    let approach = if upper { v } else { lower_speed - v };
-                    *ws = WallSlot {
-                        slot: Slot {
-                            start_step: k.step,
-                            impact_speed: approach,
-                            peak_overlap: overlap,
-                        },
-                        upper,
-                    };
-                    sums.walls_started += 1;
-                } else if overlap > ws.slot.peak_overlap {
-                    ws.slot.peak_overlap = overlap;
-                }
-            } else if ws.slot.start_step != IDLE {
-                ended.push(k.record(
-                    ids[i],
-                    Partner::Wall {
-                        axis: a as u8,
-                        upper: ws.upper,
-                    },
-                    &ws.slot,
-                ));
-                ws.slot.start_step = IDLE;
             }
         }
-        *force = f;
-        sums.elastic += elastic;
-        sums.virial += virial;
     }
+    sums.elastic = elastic;
+    sums.virial = virial;
     *chunk_sums = sums;
 }

@@ -101,6 +101,67 @@ impl CellGrid {
         &self.members
     }
 
+    /// Whether no member of the stencil of `cell` can be nearer through a
+    /// periodic image than directly, for centres wrapped into the box: on
+    /// every periodic axis the cell is at least one cell from both ends and
+    /// the axis has 7 cells or more (stencil members then lie within 3 of
+    /// them, less than half a box length).
+    pub fn image_free(&self, cell: usize) -> bool {
+        let d = self.dims;
+        let c = [cell / (d[1] * d[2]), (cell / d[2]) % d[1], cell % d[2]];
+        (0..3).all(|a| !self.periodic[a] || (d[a] >= 7 && c[a] >= 1 && c[a] + 2 <= d[a]))
+    }
+
+    /// Writes the members of the distinct cells adjacent to `cell` (itself
+    /// included) into `out` as ranges of [`Self::order`], in the order of
+    /// [`Self::stencil`], and returns how many ranges there are (≤ 18).
+    /// Cells adjacent along the last axis are contiguous in the order, so
+    /// each (x, y) column of the stencil is one range unless it wraps: a
+    /// list build loops over 9 ranges instead of 27 mostly empty cells.
+    pub fn stencil_runs(&self, cell: usize, out: &mut [(u32, u32); 18]) -> usize {
+        let d = self.dims;
+        let c = [cell / (d[1] * d[2]), (cell / d[2]) % d[1], cell % d[2]];
+        if (0..3).all(|a| c[a] >= 1 && c[a] + 1 < d[a]) {
+            // Interior cell (the common case): nine columns, no wrap.
+            let mut runs = 0;
+            for dx in [-1isize, 0, 1] {
+                for dy in [-1isize, 0, 1] {
+                    let middle = cell as isize + (dx * d[1] as isize + dy) * d[2] as isize;
+                    let range = (
+                        self.start[middle as usize - 1],
+                        self.start[middle as usize + 2],
+                    );
+                    if range.0 < range.1 {
+                        out[runs] = range;
+                        runs += 1;
+                    }
+                }
+            }
+            return runs;
+        }
+        let mut cells = [0u32; 27];
+        let n = self.stencil(cell, &mut cells);
+        let mut runs = 0;
+        let mut k = 0;
+        while k < n {
+            let first = cells[k] as usize;
+            let mut last = first;
+            // Only along the last axis: the next cell of a column is last + 1
+            // (never across columns, whose cells differ by at least d[2]).
+            while k + 1 < n && cells[k + 1] as usize == last + 1 && (last + 1) % self.dims[2] != 0 {
+                last += 1;
+                k += 1;
+            }
+            let range = (self.start[first], self.start[last + 1]);
+            if range.0 < range.1 {
+                out[runs] = range;
+                runs += 1;
+            }
+            k += 1;
+        }
+        runs
+    }
+
     /// Writes the distinct cells adjacent to `cell` (itself included) into
     /// `out` in a fixed order and returns how many there are (≤ 27; fewer on
     /// walled edges or when a periodic axis has fewer than 3 cells).
@@ -170,5 +231,45 @@ mod tests {
         cells.sort_unstable();
         cells.dedup();
         assert_eq!(cells.len(), 12);
+        // The runs list the same members in the same order as the cells,
+        // on this grid and on one with interior cells.
+        let big = Boundaries {
+            lengths: [5.0, 4.0, 6.0],
+            periodic: [true, false, true],
+            piston: None,
+        };
+        let mut rng_grid = CellGrid::new(&big, 1.0);
+        let scattered: Vec<[f64; 3]> = (0..200)
+            .map(|k| {
+                let t = k as f64 * 0.618_034;
+                [
+                    (t * 7.0).fract() * 5.0,
+                    (t * 3.0).fract() * 4.0,
+                    t.fract() * 6.0,
+                ]
+            })
+            .collect();
+        rng_grid.bin(&scattered);
+        for (grid, cells) in [(&grid, 24), (&rng_grid, 120)] {
+            check_runs(grid, cells);
+        }
+    }
+
+    fn check_runs(grid: &CellGrid, cells: usize) {
+        let mut out = [0u32; 27];
+        for cell in 0..cells {
+            let n = grid.stencil(cell, &mut out);
+            let by_cell: Vec<u32> = out[..n]
+                .iter()
+                .flat_map(|&c| grid.members(c as usize).to_vec())
+                .collect();
+            let mut runs = [(0, 0); 18];
+            let r = grid.stencil_runs(cell, &mut runs);
+            let by_run: Vec<u32> = runs[..r]
+                .iter()
+                .flat_map(|&(a, b)| grid.order()[a as usize..b as usize].to_vec())
+                .collect();
+            assert_eq!(by_cell, by_run, "cell {cell}");
+        }
     }
 }
