@@ -358,7 +358,10 @@ pub fn run_event(
     let shock = scene.piston.and_then(|p| {
         let fit = crate::observe::shock::fit_shock(&outputs.profile_samples, nu, p.speed)?;
         let axis = p.axis.index();
-        let area: f64 = (0..3).filter(|&a| a != axis).map(|a| derived.box_lengths[a]).product();
+        let area: f64 = (0..3)
+            .filter(|&a| a != axis)
+            .map(|a| derived.box_lengths[a])
+            .product();
         let at = |t: f64| {
             outputs
                 .piston_impulse

@@ -144,7 +144,8 @@ impl Outputs {
                 );
             }
             self.profile_samples.push((s.time, slabs));
-            self.piston_impulse.push((s.time, engine.wall_impulse()[2 * axis]));
+            self.piston_impulse
+                .push((s.time, engine.wall_impulse()[2 * axis]));
         }
         if self.trajectory && self.dir.is_some() {
             self.frame(&s)?;

@@ -15,12 +15,12 @@
 
 pub mod blocks;
 pub mod contacts;
+pub mod profile;
 pub mod progress;
+pub mod shock;
 pub mod thermo;
 pub mod trigger;
 pub mod writer;
-pub mod profile;
-pub mod shock;
 
 pub use blocks::BlockAverages;
 pub use contacts::ContactStatistics;

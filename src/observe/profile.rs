@@ -30,7 +30,11 @@ pub fn bin_width(radius: f64) -> f64 {
 pub fn slab_profile(system: &System, axis: usize) -> Vec<Slab> {
     let width = bin_width(system.constants.radius);
     let b = &system.boundaries;
-    let lower = if b.periodic[axis] { 0.0 } else { b.lower_wall(axis, system.time) };
+    let lower = if b.periodic[axis] {
+        0.0
+    } else {
+        b.lower_wall(axis, system.time)
+    };
     let length = b.lengths[axis] - lower;
     let bins = ((length / width).ceil() as usize).max(1);
     let mut count = vec![0usize; bins];
@@ -42,7 +46,10 @@ pub fn slab_profile(system: &System, axis: usize) -> Vec<Slab> {
         sum[k] += v;
         square[k] += v.component_mul(v);
     }
-    let cross: f64 = (0..3).filter(|&a| a != axis).map(|a| b.lengths[a]).product();
+    let cross: f64 = (0..3)
+        .filter(|&a| a != axis)
+        .map(|a| b.lengths[a])
+        .product();
     let particle_volume = crate::units::particle_volume(system.constants.radius);
     (0..bins)
         .map(|k| {

@@ -11,6 +11,7 @@
 //!    half-way value (ν₀ + ν₁)/2, linearly interpolated between bins;
 //! 4. samples count only while the front is clear of both walls (at least
 //!    2 `CLEARANCE` bins from the piston, `CLEARANCE` from the far wall).
+//!
 //! The shock speed U_s is the least-squares slope of front(t) with its
 //! standard error from the residuals; ρ₁/ρ₀ = ν₁/ν₀ and the post-shock
 //! temperature ratio 3 T₁/u_w² are averaged over the samples, with standard
@@ -67,7 +68,11 @@ fn analyse(profile: &[Slab], nu0: f64, piston_speed: f64) -> Option<(f64, f64, f
         .map(|k| {
             let lo = k.saturating_sub(1);
             let hi = (k + 1).min(profile.len() - 1);
-            profile[lo..=hi].iter().map(|s| s.volume_fraction).sum::<f64>() / (hi - lo + 1) as f64
+            profile[lo..=hi]
+                .iter()
+                .map(|s| s.volume_fraction)
+                .sum::<f64>()
+                / (hi - lo + 1) as f64
         })
         .collect();
     // First estimate of the front: the first bin beyond the piston region
