@@ -14,6 +14,7 @@
 //! (ν, n*, T*, Π) are converted in [`units`] and named so.
 
 pub mod cli;
+pub mod compare;
 pub mod derived;
 pub mod engine;
 pub mod error;

@@ -236,6 +236,9 @@ impl Chart {
             .unwrap_or_else(|| self.fit(|p| p.1, self.y_scale));
         // Drawn into a temporary file beside the target, then renamed, so an
         // interrupted run leaves the figure either complete or absent.
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| fail(e.to_string()))?;
+        }
         let partial = path.with_extension("partial.png");
         let root = BitMapBackend::new(&partial, self.size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;

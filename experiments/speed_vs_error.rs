@@ -1,0 +1,179 @@
+//! `cargo run --release --example speed_vs_error`: hybrid against
+//! fixed-step DEM, cost against error, per state point (DESIGN.md §6).
+//!
+//! For each state (ν, T*): DEM at n ∈ {10, 20, 50, 100, 200, 500} steps per
+//! contact time and hybrid at n_sub ∈ {5, 10, 20, 50, 100, 200}, each on the
+//! same scene and initial state, one thread, in one process. Cost: wall
+//! seconds per particle per Enskog mean free time. Errors: |e − 1| and the
+//! duration error of an isolated head-on contact at the mean impact speed,
+//! energy drift per free time, z and ψ. Prints the speed-up of the hybrid at
+//! equal per-contact accuracy |e − 1| = 1e-4 (interpolated log-log along each
+//! mode's points) and writes `results/speed_vs_error/` (CSV, one Pareto PNG
+//! per state).
+//!
+//! Default: T* ∈ {1e-8, 1e-6, 1e-4, 1e-2} × ν ∈ {0.1, 0.3}, N = 1000, 10
+//! measured free times (about 5 minutes). `--quick`: ν = 0.1, T* = 1e-6 only,
+//! three knobs per mode (under a minute).
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use softgran::compare::{ModeRun, cost_at_error, run_mode};
+use softgran::plot::{Chart, Series, write_csv};
+use softgran::scene::{Mode, Scene};
+
+#[derive(Debug, Parser)]
+#[command(about = "Hybrid against DEM: cost against error")]
+struct Args {
+    /// One state point, three knobs per mode.
+    #[arg(long)]
+    quick: bool,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "results/speed_vs_error")]
+    out: PathBuf,
+}
+
+fn fail(e: softgran::Error) -> ! {
+    eprintln!("speed_vs_error: {e}");
+    std::process::exit(e.exit_code());
+}
+
+fn main() {
+    let args = Args::parse();
+    // (states, DEM knobs, hybrid knobs, measured free times)
+    type Plan = (Vec<(f64, f64)>, Vec<u32>, Vec<u32>, f64);
+    let plan: Plan = if args.quick {
+        (vec![(0.1, 1e-6)], vec![20, 50, 100], vec![10, 20, 50], 5.0)
+    } else {
+        let mut s = Vec::new();
+        for nu in [0.1, 0.3] {
+            for t in [1e-8, 1e-6, 1e-4, 1e-2] {
+                s.push((nu, t));
+            }
+        }
+        (
+            s,
+            vec![10, 20, 50, 100, 200, 500],
+            vec![5, 10, 20, 50, 100, 200],
+            10.0,
+        )
+    };
+    let (states, dem_knobs, hybrid_knobs, free_times) = plan;
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    println!(
+        "{:>5} {:>8} {:>7} {:>5} {:>12} {:>10} {:>10} {:>11} {:>16} {:>16}",
+        "nu", "T*", "mode", "n", "cost [s]", "|e-1|", "dur err", "drift/t_f", "z", "psi"
+    );
+    for &(nu, t_star) in &states {
+        let overrides = [
+            "box.n_particles=1000".to_string(),
+            format!("box.volume_fraction={nu}"),
+            format!("initial.temperature_star={t_star}"),
+            "run.equilibrate={ free_times = 2 }".to_string(),
+            format!("run.duration={{ free_times = {free_times} }}"),
+        ];
+        let scene = Scene::from_toml_str("version = 1", "<speed_vs_error>", &overrides)
+            .unwrap_or_else(|e| fail(e.into()));
+        let mut dem: Vec<ModeRun> = Vec::new();
+        let mut hybrid: Vec<ModeRun> = Vec::new();
+        for &n in &dem_knobs {
+            // DEM at very small dt is slow at low T*: skip what would take minutes.
+            let steps_per_tf =
+                f64::from(n) / softgran::theory::contact_time::ratios(nu, t_star).exact_constant;
+            if steps_per_tf * free_times * 1000.0 > 4e9 {
+                continue;
+            }
+            dem.push(run_mode(&scene, Mode::Dem, n).unwrap_or_else(|e| fail(e)));
+        }
+        for &n in &hybrid_knobs {
+            hybrid.push(run_mode(&scene, Mode::Hybrid, n).unwrap_or_else(|e| fail(e)));
+        }
+        for r in dem.iter().chain(&hybrid) {
+            println!(
+                "{:>5} {:>8.0e} {:>7} {:>5} {:>12.3e} {:>10.2e} {:>10.2e} {:>11.2e} {:>8.4}±{:<7.4} {:>8.5}±{:<7.5}",
+                nu,
+                t_star,
+                r.mode,
+                r.knob,
+                r.cost,
+                r.binary.restitution_error,
+                r.binary.duration_error,
+                r.drift_per_free_time,
+                r.z.0,
+                r.z.1,
+                r.psi.0,
+                r.psi.1
+            );
+            rows.push(vec![
+                nu,
+                t_star,
+                if r.mode == "dem" { 1.0 } else { 0.0 },
+                f64::from(r.knob),
+                r.cost,
+                r.binary.restitution_error,
+                r.binary.duration_error,
+                r.drift_per_free_time,
+                r.z.0,
+                r.z.1,
+                r.psi.0,
+                r.psi.1,
+            ]);
+        }
+        let target = 1e-4;
+        match (cost_at_error(&dem, target), cost_at_error(&hybrid, target)) {
+            (Some(d), Some(h)) => println!(
+                "  nu {nu} T* {t_star:.0e}: at |e-1| = {target:.0e}: DEM {d:.3e} s, hybrid {h:.3e} s per particle per t_f: speed-up {:.1}x",
+                d / h
+            ),
+            (d, h) => println!(
+                "  nu {nu} T* {t_star:.0e}: |e-1| = {target:.0e} outside the measured range (DEM {d:?}, hybrid {h:?})"
+            ),
+        }
+        let series = |runs: &[ModeRun], name: &str, color: usize| {
+            Series::points(
+                name,
+                runs.iter()
+                    .map(|r| (r.cost, r.binary.restitution_error))
+                    .collect(),
+            )
+            .with_color(color)
+        };
+        let chart = Chart::new(
+            format!("speed vs error, nu = {nu}, T* = {t_star:.0e}"),
+            "wall seconds per particle per free time",
+            "|e - 1| of a head-on contact",
+        )
+        .log_x()
+        .log_y()
+        .series(series(&dem, "DEM (n = 10 ... 500)", 1))
+        .series(series(&hybrid, "hybrid (n_sub = 5 ... 200)", 0));
+        if let Err(e) = chart.write_png(
+            &args
+                .out
+                .join(format!("pareto_nu{nu}_tstar{t_star:.0e}.png")),
+        ) {
+            fail(e);
+        }
+    }
+    if let Err(e) = write_csv(
+        &args.out.join("speed_vs_error.csv"),
+        &[
+            "nu",
+            "t_star",
+            "dem",
+            "knob",
+            "cost_s",
+            "restitution_error",
+            "duration_error",
+            "drift_per_tf",
+            "z",
+            "z_stderr",
+            "psi",
+            "psi_stderr",
+        ],
+        &rows,
+    ) {
+        fail(e);
+    }
+    println!("wrote {}", args.out.display());
+}
