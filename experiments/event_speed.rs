@@ -31,8 +31,9 @@
 //! `--sort-by-cell` renumbers the particles in cell order before the build
 //! (memory-locality experiment, `notes/event_speed.md`).
 //! `--hybrid` instead measures hybrid mode (n_sub = 50) against hard mode on
-//! the same scene (ν = 0.1, T* = 1e-8 and 1e-4, `--sizes`, one process per
-//! T*), as cost per particle per mean free time and per contact.
+//! the same scene (`--densities`, default 0.1; T* = 1e-8 and 1e-4, `--sizes`,
+//! one process per (ν, T*)), as cost per particle per mean free time and per
+//! contact; `cost / hard` is the ratio of on-CPU times.
 //!
 //! Speed is measured and reported, never asserted.
 
@@ -280,8 +281,7 @@ fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], s
 
 /// Hybrid (n_sub = 50) and hard mode on one scene, advanced by `span` mean
 /// free times each after `warm` untimed ones.
-fn run_hybrid(n: usize, t_star: f64, warm: f64, span: f64) {
-    let nu = 0.1;
+fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64) {
     let (_, derived, system) = scene(n, nu, "hybrid", t_star);
     let t_f = derived.mean_free_time;
     eprintln!(
@@ -314,18 +314,20 @@ fn run_hybrid(n: usize, t_star: f64, warm: f64, span: f64) {
             ContactModel::Hybrid { .. } => "hybrid n_sub=50",
         };
         if model == ContactModel::Hard {
-            hard_cost = per_particle_tf;
+            hard_cost = cpu;
         }
         println!(
-            "| {n} | {t_star:e} | {name} | {:.1} | {:.3} | {:.2} | {:.1} | {:.2} | {:.1} | {} | {:.2} | {:.2} |",
+            "| {n} | {nu} | {t_star:e} | {name} | {:.1} | {:.1} | {:.3} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {} | {:.2} | {:.2} |",
             per_particle_tf * 1e9,
+            cpu / (n as f64 * span) * 1e9,
             wall / d.pair_touches as f64 * 1e6,
             2.0 * d.pair_touches as f64 / (n as f64 * span),
             d.substeps as f64 / d.pair_touches as f64,
             d.predictions as f64 / d.pair_touches as f64,
             d.clusters_formed as f64 / d.pair_touches as f64 * 100.0,
+            d.quiet_clusters as f64 / d.pair_touches as f64 * 100.0,
             d.largest_cluster,
-            per_particle_tf / hard_cost,
+            cpu / hard_cost,
             cpu / wall,
         );
     }
@@ -340,7 +342,7 @@ fn list<T: std::str::FromStr>(text: &str) -> Vec<T> {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut sizes = vec![32_000usize, 97_556];
-    let mut densities = vec![0.1, 0.3, 0.45];
+    let mut densities = Vec::new();
     let mut t_stars = vec![1e-8, 1e-4];
     let mut melt = 10u64;
     let mut measure = 6u64;
@@ -374,9 +376,16 @@ fn main() {
         }
         k += 2;
     }
+    if densities.is_empty() {
+        densities = if hybrid {
+            vec![0.1]
+        } else {
+            vec![0.1, 0.3, 0.45]
+        };
+    }
     if child {
         if hybrid {
-            run_hybrid(sizes[0], t_stars[0], 2.0, 4.0);
+            run_hybrid(sizes[0], densities[0], t_stars[0], 2.0, 4.0);
         } else {
             run_scene(sizes[0], densities[0], melt, measure, &calendars, sort);
         }
@@ -392,19 +401,23 @@ fn main() {
     };
     if hybrid {
         println!(
-            "| N | T* | mode | ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | largest cluster | cost / hard | on-CPU |"
+            "| N | ν | T* | mode | ns per particle per t_f | on-CPU ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | quiet per 100 contacts | largest cluster | cost / hard | on-CPU |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for &n in &sizes {
-            for &t in &t_stars {
-                spawn(vec![
-                    "--child".into(),
-                    "--hybrid".into(),
-                    "--sizes".into(),
-                    n.to_string(),
-                    "--t-stars".into(),
-                    format!("{t:e}"),
-                ]);
+            for &nu in &densities {
+                for &t in &t_stars {
+                    spawn(vec![
+                        "--child".into(),
+                        "--hybrid".into(),
+                        "--sizes".into(),
+                        n.to_string(),
+                        "--densities".into(),
+                        nu.to_string(),
+                        "--t-stars".into(),
+                        format!("{t:e}"),
+                    ]);
+                }
             }
         }
         return;
