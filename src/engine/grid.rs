@@ -12,8 +12,11 @@
 use crate::Vec3;
 use crate::system::Boundaries;
 
-/// Upper bound on the number of cells per particle [–].
-pub const CELLS_PER_PARTICLE: f64 = 2.0;
+/// Upper bound on the number of cells per particle [–]. 8 keeps cells at
+/// `min_width` down to ν ≈ 0.065 in hard mode (σ-wide cells need V/N ≤ 8 σ³);
+/// measured 1.3–1.4× faster than 2 in hard mode at ν = 0.1, neutral in
+/// hybrid mode (`notes/event_speed.md`, "After").
+pub const CELLS_PER_PARTICLE: f64 = 8.0;
 
 const NONE: u32 = u32::MAX;
 
