@@ -16,7 +16,7 @@
 //! a sorted-list model in `tests/calendar.rs`):
 //! * [`LazyHeap`]: one `BinaryHeap` of every event, stale entries included.
 //! * [`ParticleMinima`]: DynamO-like; each particle keeps its own small
-//!   sorted list of events and a `priority_queue::PriorityQueue` orders the
+//!   sorted list of events and an index-addressed binary heap orders the
 //!   particles by their earliest entry.
 //!
 //! Their cost per event is measured by `benches/calendar.rs` and reported

@@ -2,31 +2,31 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
-use std::hash::{BuildHasherDefault, Hasher};
-
-use priority_queue::PriorityQueue;
 
 use super::{Calendar, CalendarError, check};
 use crate::event::record::{Event, ParticleId, Stamp};
 
 /// Each particle keeps its own predictions in a small list sorted latest
-/// first (its earliest at the end); a `PriorityQueue<ParticleId,
-/// Reverse<Event>>` orders the particles by their earliest entry. System
-/// events (no owner) sit in a small separate heap.
+/// first (its earliest at the end); an index-addressed binary heap of the
+/// particles' earliest entries ([`ParticleHeap`]) orders the particles.
+/// System events (no owner) sit in a small separate heap.
 ///
 /// An event is stored once, in its owner's list. [`Calendar::invalidate`]
 /// bumps the counter and clears the owner's own list at once (capacity
 /// kept, so no allocation once warm); events of other owners that name the
 /// invalidated particle as partner go stale and are dropped lazily when they
 /// reach the front of their list. Pushes only touch the owner's list; the
-/// queue is updated once per touched particle, at the next pop or peek (a
-/// dirty list), so a re-prediction of k events costs one queue update, not k
-/// (DynamO's "full update" does the same).
+/// heap is updated once per touched particle, at the next pop or peek (a
+/// dirty list), so a re-prediction of k events costs one heap update, not k
+/// (DynamO's "full update" does the same). Only each particle's earliest
+/// event is ever compared in the heap, which holds at most one entry per
+/// particle (a few hundred kB at N = 32 000, inside the L2 cache), so a
+/// pop sifts through a heap of N entries, not of every prediction.
 #[derive(Debug, Clone)]
 pub struct ParticleMinima {
     counters: Vec<Stamp>,
     lists: Vec<Vec<Event>>,
-    queue: PriorityQueue<ParticleId, Reverse<Event>, BuildHasherDefault<ParticleIdHasher>>,
+    queue: ParticleHeap,
     dirty: Vec<ParticleId>,
     is_dirty: Vec<bool>,
     system: BinaryHeap<Reverse<Event>>,
@@ -34,41 +34,139 @@ pub struct ParticleMinima {
     stale_dropped: u64,
 }
 
-/// Multiplicative (Fibonacci) hash for particle ids: the queue's index map
-/// needs a hash, and SipHash would cost more than the heap operation.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ParticleIdHasher(u64);
+const ABSENT: u32 = u32::MAX;
 
-impl Hasher for ParticleIdHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
+/// Owner of an event stored per particle (never a system event).
+#[inline]
+fn owner(event: &Event) -> usize {
+    event.particle.map_or(usize::MAX, |p| p as usize)
+}
 
-    fn write(&mut self, bytes: &[u8]) {
-        for &byte in bytes {
-            self.0 = (self.0.rotate_left(8) ^ u64::from(byte)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+/// Binary min-heap of at most one event per particle (its earliest), with
+/// the heap slot of each particle kept in an array, so that a particle's
+/// key is replaced or removed in O(log N) without hashing (the design of
+/// DynamO's complete binary tree, as a heap).
+#[derive(Debug, Clone)]
+struct ParticleHeap {
+    /// Heap of the owners' earliest events, least first (every event here
+    /// has an owner).
+    nodes: Vec<Event>,
+    /// Slot of each particle in `nodes`, `ABSENT` if it has none.
+    slot: Vec<u32>,
+}
+
+impl ParticleHeap {
+    fn with_particles(n: usize) -> Self {
+        Self {
+            nodes: Vec::with_capacity(n),
+            slot: vec![ABSENT; n],
         }
     }
 
-    fn write_u32(&mut self, value: u32) {
-        self.0 = (self.0 ^ u64::from(value)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    #[inline]
+    fn peek(&self) -> Option<&Event> {
+        self.nodes.first()
+    }
+
+    fn clear(&mut self) {
+        for event in &self.nodes {
+            self.slot[owner(event)] = ABSENT;
+        }
+        self.nodes.clear();
+    }
+
+    #[inline]
+    fn place(&mut self, k: usize, node: Event) {
+        self.slot[owner(&node)] = k as u32;
+        self.nodes[k] = node;
+    }
+
+    #[inline]
+    fn sift_up(&mut self, mut k: usize) {
+        let node = self.nodes[k];
+        while k > 0 {
+            let parent = (k - 1) / 2;
+            if self.nodes[parent] <= node {
+                break;
+            }
+            let moved = self.nodes[parent];
+            self.place(k, moved);
+            k = parent;
+        }
+        self.place(k, node);
+    }
+
+    #[inline]
+    fn sift_down(&mut self, mut k: usize) {
+        let node = self.nodes[k];
+        let n = self.nodes.len();
+        loop {
+            let left = 2 * k + 1;
+            if left >= n {
+                break;
+            }
+            let right = left + 1;
+            let child = if right < n && self.nodes[right] < self.nodes[left] {
+                right
+            } else {
+                left
+            };
+            if node <= self.nodes[child] {
+                break;
+            }
+            let moved = self.nodes[child];
+            self.place(k, moved);
+            k = child;
+        }
+        self.place(k, node);
+    }
+
+    /// Sets (`Some`) or removes (`None`) the key of `particle`.
+    #[inline]
+    fn set(&mut self, particle: ParticleId, key: Option<Event>) {
+        let k = self.slot[particle as usize];
+        match (key, k) {
+            (Some(event), ABSENT) => {
+                self.nodes.push(event);
+                self.sift_up(self.nodes.len() - 1);
+            }
+            (Some(event), k) => {
+                let k = k as usize;
+                let old = self.nodes[k];
+                self.nodes[k] = event;
+                if event < old {
+                    self.sift_up(k);
+                } else {
+                    self.sift_down(k);
+                }
+            }
+            (None, ABSENT) => {}
+            (None, k) => {
+                let k = k as usize;
+                self.slot[particle as usize] = ABSENT;
+                let last = self.nodes.pop().expect("a heap slot implies a node");
+                if k < self.nodes.len() {
+                    let old = self.nodes[k];
+                    self.place(k, last);
+                    if last < old {
+                        self.sift_up(k);
+                    } else {
+                        self.sift_down(k);
+                    }
+                }
+            }
+        }
     }
 }
 
 impl ParticleMinima {
-    /// Brings the queue up to date with every list touched since the last
+    /// Brings the heap up to date with every list touched since the last
     /// pop or peek.
     fn flush(&mut self) {
         for &particle in &self.dirty {
             self.is_dirty[particle as usize] = false;
-            match self.lists[particle as usize].last() {
-                Some(&earliest) => {
-                    self.queue.push(particle, Reverse(earliest));
-                }
-                None => {
-                    self.queue.remove(&particle);
-                }
-            }
+            let earliest = self.lists[particle as usize].last().copied();
+            self.queue.set(particle, earliest);
         }
         self.dirty.clear();
     }
@@ -89,24 +187,18 @@ impl ParticleMinima {
             (None, None) => return None,
             (Some(_), None) => true,
             (None, Some(_)) => false,
-            (Some((_, Reverse(particle))), Some(Reverse(system))) => particle < system,
+            (Some(particle), Some(Reverse(system))) => particle < system,
         };
         self.stored -= 1;
         if !particle_first {
             let Reverse(event) = self.system.pop()?;
             return Some((event, true));
         }
-        let (&owner, _) = self.queue.peek()?;
-        let list = &mut self.lists[owner as usize];
+        let first = owner(self.queue.peek()?);
+        let list = &mut self.lists[first];
         let event = list.pop()?;
-        match list.last() {
-            Some(&next) => {
-                self.queue.push(owner, Reverse(next));
-            }
-            None => {
-                self.queue.pop();
-            }
-        }
+        let next = list.last().copied();
+        self.queue.set(first as ParticleId, next);
         // The owner's stamp is current by construction (its list is cleared
         // when it is invalidated); only a partner can have moved on.
         Some((event, event.is_current(&self.counters)))
@@ -118,7 +210,7 @@ impl Calendar for ParticleMinima {
         Self {
             counters: vec![0; particle_count],
             lists: vec![Vec::new(); particle_count],
-            queue: PriorityQueue::with_capacity_and_default_hasher(particle_count),
+            queue: ParticleHeap::with_particles(particle_count),
             dirty: Vec::new(),
             is_dirty: vec![false; particle_count],
             system: BinaryHeap::new(),
@@ -175,7 +267,7 @@ impl Calendar for ParticleMinima {
     fn peek(&mut self) -> Option<Event> {
         loop {
             self.flush();
-            let particle = self.queue.peek().map(|(_, Reverse(event))| *event);
+            let particle = self.queue.peek().copied();
             let system = self.system.peek().map(|Reverse(event)| *event);
             let earliest = match (particle, system) {
                 (None, None) => return None,
@@ -216,7 +308,7 @@ impl Calendar for ParticleMinima {
             // order differs from the old one.
             list.sort_unstable_by(|a, b| b.cmp(a));
             if let Some(&earliest) = list.last() {
-                self.queue.push(owner as ParticleId, Reverse(earliest));
+                self.queue.set(owner as ParticleId, Some(earliest));
             }
         }
         let mut system = std::mem::take(&mut self.system).into_vec();
