@@ -1081,3 +1081,59 @@ impl<C: Calendar> EventEngine<C> {
         0..self.len() as ParticleId
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::derived::Derived;
+    use crate::event::ParticleMinima;
+    use crate::scene::Scene;
+
+    /// Bits of every position and velocity after a seeded run, and the
+    /// number of pair touches.
+    fn run<C: Calendar>(model: ContactModel, nu: f64, t_star: f64) -> (Vec<u64>, u64) {
+        let placement = if nu > 0.36 { "lattice" } else { "random" };
+        let text = format!(
+            "version = 1\n[box]\nn_particles = 500\nvolume_fraction = {nu}\n[initial]\nplacement = \"{placement}\"\ntemperature_star = {t_star}\nseed = 5"
+        );
+        let scene = Scene::from_toml_str(&text, "calendars.toml", &[]).unwrap();
+        let d = Derived::new(&scene);
+        let system = crate::init::initial_state(&scene, &d, "calendars.toml").unwrap();
+        let mut engine: EventEngine<C> = EventEngine::new(system, model).unwrap();
+        for k in 1..=30 {
+            engine.run_until(5.0 * k as f64 * d.mean_free_time).unwrap();
+        }
+        let s = engine.snapshot();
+        let bits = s
+            .positions
+            .iter()
+            .chain(&s.velocities)
+            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .collect();
+        assert!(
+            engine.statistics().rebases > 0,
+            "a re-basing on the way: {:?}",
+            engine.statistics()
+        );
+        (bits, engine.statistics().pair_touches)
+    }
+
+    /// Both calendars pop the earliest current event of the same total
+    /// order, so the engine's trajectory does not depend on the design, bit
+    /// for bit (hard and hybrid mode, with re-basings on the way).
+    #[test]
+    fn calendar_designs_give_the_same_trajectory_bit_for_bit() {
+        for (model, nu, t_star) in [
+            (ContactModel::Hard, 0.1, 1e-6),
+            (ContactModel::Hard, 0.45, 1e-6),
+            (ContactModel::Hybrid { substeps: 20 }, 0.1, 1e-6),
+            (ContactModel::Hybrid { substeps: 20 }, 0.3, 1e-3),
+        ] {
+            let (lazy, touches) = run::<LazyHeap>(model, nu, t_star);
+            let (minima, touches_minima) = run::<ParticleMinima>(model, nu, t_star);
+            assert!(touches > 1000, "enough touches to matter: {touches}");
+            assert_eq!(touches, touches_minima, "{model:?} nu {nu}");
+            assert!(lazy == minima, "{model:?} nu {nu}: trajectories differ");
+        }
+    }
+}

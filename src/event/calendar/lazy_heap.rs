@@ -1,13 +1,10 @@
 //! Calendar design (a): one binary heap of every prediction.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use super::{Calendar, CalendarError, check};
 use crate::event::record::{Event, ParticleId, Stamp};
 
-/// One `BinaryHeap<Reverse<Event>>` holding every prediction, stale ones
-/// included, plus the per-particle counters.
+/// One binary heap holding every prediction, stale ones included, plus the
+/// per-particle counters.
 ///
 /// push is O(log n), invalidate O(1), pop O(log n) per entry removed (stale
 /// entries are removed when they reach the top). The heap holds every
@@ -16,12 +13,41 @@ use crate::event::record::{Event, ParticleId, Stamp};
 /// exceeds twice its size after the last compaction (and at least
 /// 4 N + 1024 entries), it is compacted in place (O(n), amortised O(1) per
 /// push), which bounds the memory by a constant factor of the live events.
+///
+/// Layout: the events sit in a slab (slots reused through a free list);
+/// the heap itself holds 16-byte nodes (the time as an order-preserving
+/// integer key and the slot), so a sift walks half the memory a heap of
+/// 32-byte events would, and compares one integer per level. Only nodes
+/// with equal times fall back to the full [`Event`] order through the slab,
+/// so the pop order is exactly the total order of [`Event`].
 #[derive(Debug, Clone)]
 pub struct LazyHeap {
-    heap: BinaryHeap<Reverse<Event>>,
+    nodes: Vec<Node>,
+    slab: Vec<Event>,
+    free: Vec<u32>,
     counters: Vec<Stamp>,
     stale_dropped: u64,
     compaction_limit: usize,
+}
+
+/// A heap node: the event's time as an integer key ordered like
+/// [`f64::total_cmp`], and its slot in the slab.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    key: u64,
+    slot: u32,
+}
+
+/// Integer key ordered like `f64::total_cmp` (flip every bit of a negative
+/// number, the sign bit of a positive one).
+#[inline]
+fn time_key(time: f64) -> u64 {
+    let bits = time.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | (1 << 63)
+    }
 }
 
 impl LazyHeap {
@@ -29,22 +55,111 @@ impl LazyHeap {
         4 * self.counters.len() + 1024
     }
 
+    /// Whether node `a` comes before node `b` in the total order of events.
+    #[inline]
+    fn less(&self, a: Node, b: Node) -> bool {
+        a.key < b.key || (a.key == b.key && self.slab[a.slot as usize] < self.slab[b.slot as usize])
+    }
+
+    #[inline]
+    fn sift_up(&mut self, mut k: usize) {
+        let node = self.nodes[k];
+        while k > 0 {
+            let parent = (k - 1) / 2;
+            if !self.less(node, self.nodes[parent]) {
+                break;
+            }
+            self.nodes[k] = self.nodes[parent];
+            k = parent;
+        }
+        self.nodes[k] = node;
+    }
+
+    #[inline]
+    fn sift_down(&mut self, mut k: usize) {
+        let node = self.nodes[k];
+        let n = self.nodes.len();
+        loop {
+            let left = 2 * k + 1;
+            if left >= n {
+                break;
+            }
+            let right = left + 1;
+            let child = if right < n && self.less(self.nodes[right], self.nodes[left]) {
+                right
+            } else {
+                left
+            };
+            if !self.less(self.nodes[child], node) {
+                break;
+            }
+            self.nodes[k] = self.nodes[child];
+            k = child;
+        }
+        self.nodes[k] = node;
+    }
+
+    /// Moves the last node to the root and restores the heap by sifting it
+    /// to the bottom, then up (it usually belongs near the bottom), as
+    /// `std::collections::BinaryHeap::pop` does.
+    #[inline]
+    fn remove_top(&mut self) {
+        let Some(last) = self.nodes.pop() else {
+            return;
+        };
+        if self.nodes.is_empty() {
+            return;
+        }
+        let n = self.nodes.len();
+        let mut k = 0;
+        loop {
+            let left = 2 * k + 1;
+            if left >= n {
+                break;
+            }
+            let right = left + 1;
+            let child = if right < n && self.less(self.nodes[right], self.nodes[left]) {
+                right
+            } else {
+                left
+            };
+            self.nodes[k] = self.nodes[child];
+            k = child;
+        }
+        self.nodes[k] = last;
+        self.sift_up(k);
+    }
+
+    fn heapify(&mut self) {
+        for k in (0..self.nodes.len() / 2).rev() {
+            self.sift_down(k);
+        }
+    }
+
     /// Drops every stale entry now, O(n) (also done automatically when the
     /// heap grows past its limit).
     pub fn compact(&mut self) {
-        let before = self.heap.len();
-        let counters = &self.counters;
-        self.heap
-            .retain(|Reverse(event)| event.is_current(counters));
-        self.stale_dropped += (before - self.heap.len()) as u64;
-        self.compaction_limit = (2 * self.heap.len()).max(self.floor_limit());
+        let before = self.nodes.len();
+        let (slab, counters, free) = (&self.slab, &self.counters, &mut self.free);
+        self.nodes.retain(|node| {
+            let current = slab[node.slot as usize].is_current(counters);
+            if !current {
+                free.push(node.slot);
+            }
+            current
+        });
+        self.heapify();
+        self.stale_dropped += (before - self.nodes.len()) as u64;
+        self.compaction_limit = (2 * self.nodes.len()).max(self.floor_limit());
     }
 }
 
 impl Calendar for LazyHeap {
     fn with_particles(particle_count: usize) -> Self {
         let mut calendar = Self {
-            heap: BinaryHeap::new(),
+            nodes: Vec::new(),
+            slab: Vec::new(),
+            free: Vec::new(),
             counters: vec![0; particle_count],
             stale_dropped: 0,
             compaction_limit: 0,
@@ -64,8 +179,22 @@ impl Calendar for LazyHeap {
     #[inline]
     fn push(&mut self, event: Event) -> Result<(), CalendarError> {
         check(&event, &self.counters)?;
-        self.heap.push(Reverse(event));
-        if self.heap.len() > self.compaction_limit {
+        let slot = match self.free.pop() {
+            Some(slot) => {
+                self.slab[slot as usize] = event;
+                slot
+            }
+            None => {
+                self.slab.push(event);
+                (self.slab.len() - 1) as u32
+            }
+        };
+        self.nodes.push(Node {
+            key: time_key(event.time),
+            slot,
+        });
+        self.sift_up(self.nodes.len() - 1);
+        if self.nodes.len() > self.compaction_limit {
             self.compact();
         }
         Ok(())
@@ -79,7 +208,10 @@ impl Calendar for LazyHeap {
 
     #[inline]
     fn pop(&mut self) -> Option<Event> {
-        while let Some(Reverse(event)) = self.heap.pop() {
+        while let Some(&top) = self.nodes.first() {
+            let event = self.slab[top.slot as usize];
+            self.free.push(top.slot);
+            self.remove_top();
             if event.is_current(&self.counters) {
                 return Some(event);
             }
@@ -89,18 +221,20 @@ impl Calendar for LazyHeap {
     }
 
     fn peek(&mut self) -> Option<Event> {
-        while let Some(Reverse(event)) = self.heap.peek() {
+        while let Some(&top) = self.nodes.first() {
+            let event = self.slab[top.slot as usize];
             if event.is_current(&self.counters) {
-                return Some(*event);
+                return Some(event);
             }
-            self.heap.pop();
+            self.free.push(top.slot);
+            self.remove_top();
             self.stale_dropped += 1;
         }
         None
     }
 
     fn stored(&self) -> usize {
-        self.heap.len()
+        self.nodes.len()
     }
 
     fn stale_dropped(&self) -> u64 {
@@ -111,17 +245,50 @@ impl Calendar for LazyHeap {
         if !offset.is_finite() {
             return Err(CalendarError::NonFiniteTime { time: offset });
         }
-        let mut events = std::mem::take(&mut self.heap).into_vec();
-        let before = events.len();
-        events.retain_mut(|Reverse(event)| {
+        let before = self.nodes.len();
+        let (slab, counters, free) = (&mut self.slab, &self.counters, &mut self.free);
+        self.nodes.retain_mut(|node| {
+            let event = &mut slab[node.slot as usize];
             event.time -= offset;
-            event.is_current(&self.counters)
+            node.key = time_key(event.time);
+            let current = event.is_current(counters);
+            if !current {
+                free.push(node.slot);
+            }
+            current
         });
-        self.stale_dropped += (before - events.len()) as u64;
+        self.stale_dropped += (before - self.nodes.len()) as u64;
         // Rebuilt, not patched: rounding may have created new ties whose
         // tie-break order differs from the old heap order.
-        self.heap = BinaryHeap::from(events);
-        self.compaction_limit = (2 * self.heap.len()).max(self.floor_limit());
+        self.heapify();
+        self.compaction_limit = (2 * self.nodes.len()).max(self.floor_limit());
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::time_key;
+
+    #[test]
+    fn time_key_orders_like_total_cmp() {
+        let times = [
+            f64::NEG_INFINITY,
+            -1e300,
+            -1.0,
+            -1e-300,
+            -0.0,
+            0.0,
+            1e-300,
+            1.0,
+            1.0 + f64::EPSILON,
+            1e300,
+            f64::INFINITY,
+        ];
+        for a in times {
+            for b in times {
+                assert_eq!(time_key(a).cmp(&time_key(b)), a.total_cmp(&b), "{a} vs {b}");
+            }
+        }
     }
 }
