@@ -1,9 +1,9 @@
-//! Calendar design (a): one binary heap of every prediction.
+//! Calendar design (a): one heap of every prediction.
 
 use super::{Calendar, CalendarError, check};
 use crate::event::record::{Event, ParticleId, Stamp};
 
-/// One binary heap holding every prediction, stale ones included, plus the
+/// One 4-ary heap holding every prediction, stale ones included, plus the
 /// per-particle counters.
 ///
 /// push is O(log n), invalidate O(1), pop O(log n) per entry removed (stale
@@ -16,8 +16,9 @@ use crate::event::record::{Event, ParticleId, Stamp};
 ///
 /// Layout: the events sit in a slab (slots reused through a free list);
 /// the heap itself holds 16-byte nodes (the time as an order-preserving
-/// integer key and the slot), so a sift walks half the memory a heap of
-/// 32-byte events would, and compares one integer per level. Only nodes
+/// integer key and the slot), four children per node, so a sift walks a
+/// fraction of the memory a binary heap of 32-byte events would, and
+/// compares one integer per child. Only nodes
 /// with equal times fall back to the full [`Event`] order through the slab,
 /// so the pop order is exactly the total order of [`Event`].
 #[derive(Debug, Clone)]
@@ -29,6 +30,10 @@ pub struct LazyHeap {
     stale_dropped: u64,
     compaction_limit: usize,
 }
+
+/// Children per heap node: four 16-byte nodes fill one 64-byte cache line,
+/// so a sift touches about half the lines of a binary heap.
+const ARITY: usize = 4;
 
 /// A heap node: the event's time as an integer key ordered like
 /// [`f64::total_cmp`], and its slot in the slab.
@@ -61,11 +66,28 @@ impl LazyHeap {
         a.key < b.key || (a.key == b.key && self.slab[a.slot as usize] < self.slab[b.slot as usize])
     }
 
+    /// The least child of node `k` among the first `n` nodes, if any.
+    #[inline]
+    fn least_child(&self, k: usize, n: usize) -> Option<usize> {
+        let first = ARITY * k + 1;
+        if first >= n {
+            return None;
+        }
+        let end = (first + ARITY).min(n);
+        let mut best = first;
+        for c in first + 1..end {
+            if self.less(self.nodes[c], self.nodes[best]) {
+                best = c;
+            }
+        }
+        Some(best)
+    }
+
     #[inline]
     fn sift_up(&mut self, mut k: usize) {
         let node = self.nodes[k];
         while k > 0 {
-            let parent = (k - 1) / 2;
+            let parent = (k - 1) / ARITY;
             if !self.less(node, self.nodes[parent]) {
                 break;
             }
@@ -79,17 +101,7 @@ impl LazyHeap {
     fn sift_down(&mut self, mut k: usize) {
         let node = self.nodes[k];
         let n = self.nodes.len();
-        loop {
-            let left = 2 * k + 1;
-            if left >= n {
-                break;
-            }
-            let right = left + 1;
-            let child = if right < n && self.less(self.nodes[right], self.nodes[left]) {
-                right
-            } else {
-                left
-            };
+        while let Some(child) = self.least_child(k, n) {
             if !self.less(self.nodes[child], node) {
                 break;
             }
@@ -112,17 +124,7 @@ impl LazyHeap {
         }
         let n = self.nodes.len();
         let mut k = 0;
-        loop {
-            let left = 2 * k + 1;
-            if left >= n {
-                break;
-            }
-            let right = left + 1;
-            let child = if right < n && self.less(self.nodes[right], self.nodes[left]) {
-                right
-            } else {
-                left
-            };
+        while let Some(child) = self.least_child(k, n) {
             self.nodes[k] = self.nodes[child];
             k = child;
         }
@@ -131,7 +133,7 @@ impl LazyHeap {
     }
 
     fn heapify(&mut self) {
-        for k in (0..self.nodes.len() / 2).rev() {
+        for k in (0..self.nodes.len().div_ceil(ARITY)).rev() {
             self.sift_down(k);
         }
     }
