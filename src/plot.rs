@@ -416,8 +416,12 @@ mod tests {
             .unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
-        // A chart into a missing directory is an error, not a panic.
-        let bad = dir.path().join("missing/c.png");
+        // A missing directory is created; a path under a file is an error,
+        // not a panic.
+        let nested = dir.path().join("missing/c.png");
+        Chart::new("t", "x", "y").write_png(&nested).unwrap();
+        assert!(nested.exists());
+        let bad = path.join("c.png");
         assert!(Chart::new("t", "x", "y").write_png(&bad).is_err());
     }
 
