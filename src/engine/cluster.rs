@@ -89,13 +89,7 @@ impl<C: Calendar> EventEngine<C> {
         let mut cluster = Cluster::new(self.now);
         cluster.members = members;
         self.stats.clusters_formed += 1;
-        if let Some(slot) = self.free_slots.pop() {
-            self.clusters[slot as usize] = Some(cluster);
-            slot
-        } else {
-            self.clusters.push(Some(cluster));
-            (self.clusters.len() - 1) as u32
-        }
+        self.install(cluster)
     }
 
     /// A new contact at `now`. Its sub-step is t_c(v_n)/n_sub, and for a
