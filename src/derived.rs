@@ -6,7 +6,6 @@ use serde::Serialize;
 
 use crate::material::MaterialConstants;
 use crate::scene::{InitialTemperature, Scene};
-use crate::theory::hard_sphere;
 use crate::units;
 
 /// Why the DEM time step has the value it has.
@@ -154,7 +153,7 @@ impl Derived {
             contact_time,
             mean_free_time,
             tc_over_tf: contact_time / mean_free_time,
-            tc_over_tf_eq26: 21.0 * nu * hard_sphere::contact_value_py(nu) * t_star_ref.powf(0.4),
+            tc_over_tf_eq26: crate::theory::contact_time::ratios(nu, t_star_ref).paper,
             mean_free_path: units::mean_free_path(radius, nu),
             dem_dt,
             dem_dt_rule,
