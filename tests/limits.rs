@@ -1,4 +1,6 @@
-//! Known limits: the hybrid tends to hard spheres as T* → 0 (DESIGN.md §1).
+//! Known limits: the hybrid tends to hard spheres as T* → 0 (DESIGN.md §1),
+//! and to DEM at a small step on the same initial state.
+//!
 //! At T* = 1e-10 contacts last 1e-4 of a free time (t_c/t_f ≈ 2e-4 at
 //! ν = 0.3), so z and the collision rate must agree with hard mode within
 //! their statistical errors (the soft corrections, ∝ T*^{2/5} ≈ 1e-4, are
@@ -50,4 +52,79 @@ fn hybrid_tends_to_hard_spheres() {
     assert!((hard.mean_free_time - hybrid.mean_free_time).abs() < 3.0 * tf_sigma);
     // The stored elastic energy vanishes: psi − 3/2 ≈ 12 ν J/T* is ~1e-5 here.
     assert!((hybrid.psi - 1.5).abs() < 1e-3);
+}
+
+/// Hybrid and DEM at a small step (n = n_sub = 500) on the same initial
+/// state, fixed energy (no rescale), ν = 0.2, T* = 1e-3: z, ψ, the mean
+/// contact duration and the mean free time agree within 3 standard errors.
+#[test]
+fn hybrid_agrees_with_dem_at_a_small_step() {
+    let overrides = |mode: &str| {
+        [
+            "box.n_particles=1000".to_string(),
+            "box.volume_fraction=0.2".to_string(),
+            "initial.temperature_star=1e-3".to_string(),
+            "initial.rescale=false".to_string(),
+            "initial.seed=12".to_string(),
+            format!("engine.mode=\"{mode}\""),
+            "engine.substeps=500".to_string(),
+            "engine.dem_steps_per_contact=500".to_string(),
+            "run.equilibrate={ free_times = 3 }".to_string(),
+            "run.duration={ free_times = 12 }".to_string(),
+        ]
+    };
+    let scene = |mode: &str| {
+        Scene::from_toml_str("version = 1", "dem_limit.toml", &overrides(mode)).unwrap()
+    };
+    let hybrid_scene = scene("hybrid");
+    let d = Derived::new(&hybrid_scene);
+    let system = softgran::init::initial_state(&hybrid_scene, &d, "dem_limit.toml").unwrap();
+    let hybrid = run_event(&hybrid_scene, &d, system.clone(), "dem_limit.toml", None).unwrap();
+    let dem_scene = scene("dem");
+    let options = softgran::engine::driver::RunOptions {
+        threads: Some(1),
+        progress: false,
+    };
+    let dem = softgran::engine::driver::run_dem(&dem_scene, &d, system, "dem_limit.toml", options)
+        .unwrap();
+    eprintln!(
+        "z {:.4} ± {:.4} vs {:.4} ± {:.4}; psi {:.5} ± {:.5} vs {:.5} ± {:.5}; t_c {:.5e} vs {:.5e}; t_f {:.5e} vs {:.5e}; T* {:.4e} vs {:.4e}",
+        hybrid.z,
+        hybrid.z_stderr,
+        dem.z,
+        dem.z_stderr,
+        hybrid.psi,
+        hybrid.psi_stderr,
+        dem.psi,
+        dem.psi_stderr,
+        hybrid.mean_contact_duration,
+        dem.mean_contact_duration,
+        hybrid.mean_free_time,
+        dem.measured_mean_free_time,
+        hybrid.t_star,
+        dem.t_star
+    );
+    let within =
+        |a: f64, sa: f64, b: f64, sb: f64| (a - b).abs() < 3.0 * (sa * sa + sb * sb).sqrt();
+    assert!(within(hybrid.z, hybrid.z_stderr, dem.z, dem.z_stderr), "z");
+    assert!(
+        within(hybrid.psi, hybrid.psi_stderr, dem.psi, dem.psi_stderr),
+        "psi"
+    );
+    // DEM counts durations in whole steps of t_c/500: a bias below 1/500.
+    assert!(
+        (hybrid.mean_contact_duration / dem.mean_contact_duration - 1.0).abs()
+            < 3.0 * hybrid.mean_contact_duration_stderr / hybrid.mean_contact_duration + 2e-3,
+        "t_c"
+    );
+    // The DEM summary has no error on t_f; its error is taken equal to the hybrid's.
+    assert!(
+        within(
+            hybrid.mean_free_time,
+            hybrid.mean_free_time_stderr,
+            dem.measured_mean_free_time,
+            hybrid.mean_free_time_stderr
+        ),
+        "t_f"
+    );
 }
