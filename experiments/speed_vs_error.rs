@@ -89,22 +89,7 @@ fn main() {
             hybrid.push(run_mode(&scene, Mode::Hybrid, n).unwrap_or_else(|e| fail(e)));
         }
         for r in dem.iter().chain(&hybrid) {
-            println!(
-                "{:>5} {:>8.0e} {:>7} {:>5} {:>12.3e} {:>10.2e} {:>10.2e} {:>11.2e} {:>8.4}±{:<7.4} {:>8.5}±{:<7.5}",
-                nu,
-                t_star,
-                r.mode,
-                r.knob,
-                r.cost,
-                r.binary.restitution_error,
-                r.binary.duration_error,
-                r.drift_per_free_time,
-                r.z.0,
-                r.z.1,
-                r.psi.0,
-                r.psi.1
-            );
-            rows.push(vec![
+            let row = vec![
                 nu,
                 t_star,
                 if r.mode == "dem" { 1.0 } else { 0.0 },
@@ -117,7 +102,23 @@ fn main() {
                 r.z.1,
                 r.psi.0,
                 r.psi.1,
-            ]);
+            ];
+            println!(
+                "{:>5} {:>8.0e} {:>7} {:>5} {:>12.3e} {:>10.2e} {:>10.2e} {:>11.2e} {:>8.4}±{:<7.4} {:>8.5}±{:<7.5}",
+                row[0],
+                row[1],
+                r.mode,
+                r.knob,
+                row[4],
+                row[5],
+                row[6],
+                row[7],
+                row[8],
+                row[9],
+                row[10],
+                row[11]
+            );
+            rows.push(row);
         }
         let target = 1e-4;
         match (cost_at_error(&dem, target), cost_at_error(&hybrid, target)) {

@@ -74,14 +74,7 @@ proptest! {
     fn shock_conserves_mass_momentum_energy(nu0 in 0.001f64..0.35, log_pi in -5.0f64..-1.3) {
         let pi = 10f64.powf(log_pi);
         let s = shock::strong_shock(nu0, pi, Derivative::Envelope).unwrap();
-        let (rho0, rho1) = (nu0, s.volume_fraction);
-        let us = s.shock_speed_ratio();
-        let t1 = s.t_star / pi;
-        let p1 = rho1 * t1 * s.compressibility_factor;
-        let e1 = s.energy_ratio * t1;
-        let mass = (rho0 * us - rho1 * (us - 1.0)) / (rho0 * us);
-        let momentum = (rho0 * us * us - p1 - rho1 * (us - 1.0).powi(2)) / (rho0 * us * us);
-        let energy = (0.5 * us * us - 0.5 * (us - 1.0).powi(2) - p1 / rho1 - e1) / (0.5 * us * us);
+        let [mass, momentum, energy] = s.conservation_residuals();
         prop_assert!(mass.abs() < 1e-10, "mass {mass:e}");
         prop_assert!(momentum.abs() < 1e-10, "momentum {momentum:e}");
         prop_assert!(energy.abs() < 1e-10, "energy {energy:e}");

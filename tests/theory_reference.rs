@@ -331,14 +331,7 @@ fn shock_solution_satisfies_the_conservation_laws() {
     for row in rows("shock.csv") {
         let (pi, nu0) = (num(&row, "Pi_mpuw2_over_Gamma"), num(&row, "nu0"));
         let s = shock::strong_shock(nu0, pi, Derivative::Envelope).unwrap();
-        let (rho0, rho1) = (nu0, s.volume_fraction);
-        let us = s.shock_speed_ratio();
-        let t1 = s.t_star / pi;
-        let p1 = rho1 * t1 * s.compressibility_factor;
-        let e1 = s.energy_ratio * t1;
-        let mass = (rho0 * us - rho1 * (us - 1.0)) / (rho0 * us);
-        let momentum = (rho0 * us * us - p1 - rho1 * (us - 1.0).powi(2)) / (rho0 * us * us);
-        let energy = (0.5 * us * us - 0.5 * (us - 1.0).powi(2) - p1 / rho1 - e1) / (0.5 * us * us);
+        let [mass, momentum, energy] = s.conservation_residuals();
         for (name, r) in [("mass", mass), ("momentum", momentum), ("energy", energy)] {
             assert!(r.abs() < 1e-10, "Pi={pi} nu0={nu0}: {name} residual {r:e}");
         }

@@ -93,6 +93,22 @@ impl StrongShock {
     pub fn elastic_energy_fraction(&self) -> f64 {
         1.0 - self.temperature_ratio()
     }
+    /// Relative residuals [–] of the jump conditions Eqs. 30, 31, 32 (mass,
+    /// momentum, energy) evaluated on this solution in units u_w = 1,
+    /// ρ_p = 1 (so T₁ = T₁*/Π): an independent check of the Newton solution
+    /// of Eqs. 39–40, which never uses them in this form.
+    pub fn conservation_residuals(&self) -> [f64; 3] {
+        let (rho0, rho1) = (self.initial_volume_fraction, self.volume_fraction);
+        let us = self.shock_speed_ratio();
+        let t1 = self.t_star / self.piston_parameter;
+        let p1 = rho1 * t1 * self.compressibility_factor;
+        let e1 = self.energy_ratio * t1;
+        [
+            (rho0 * us - rho1 * (us - 1.0)) / (rho0 * us),
+            (rho0 * us * us - p1 - rho1 * (us - 1.0).powi(2)) / (rho0 * us * us),
+            (0.5 * us * us - 0.5 * (us - 1.0).powi(2) - p1 / rho1 - e1) / (0.5 * us * us),
+        ]
+    }
     /// Largest relative deviation of Eq. 13 from exact PY g on [1, 1/ζ_m] at
     /// state 1 [–]; below 0.01 means the theory is "within 1 %" (sheet §8).
     pub fn polynomial_rdf_deviation(&self) -> f64 {
