@@ -796,6 +796,14 @@ impl<C: Calendar> EventEngine<C> {
             peak_overlap: contact.peak_overlap,
             largest_cluster: contact.largest_cluster,
             wall: matches!(contact.partner, Partner::Wall(_)),
+            particle: contact.a,
+            partner: match contact.partner {
+                Partner::Particle(b) => crate::observe::Partner::Particle(b),
+                Partner::Wall(w) => crate::observe::Partner::Wall {
+                    axis: w / 2,
+                    upper: w % 2 == 1,
+                },
+            },
         });
     }
 }

@@ -140,6 +140,11 @@ pub struct ContactRecord {
     pub largest_cluster: u32,
     /// Whether the contact was with a wall or the piston.
     pub wall: bool,
+    /// Id of the particle (index in the initial state).
+    pub particle: u32,
+    /// The other body: a particle id, or a wall (the piston is the lower
+    /// wall of its axis).
+    pub partner: crate::observe::Partner,
 }
 
 /// The other body of a contact.
@@ -895,6 +900,8 @@ impl<C: Calendar> EventEngine<C> {
                     peak_overlap: 0.0,
                     largest_cluster: 2,
                     wall: false,
+                    particle: i,
+                    partner: crate::observe::Partner::Particle(j),
                 });
                 self.calendar.invalidate(i);
                 self.calendar.invalidate(j);
@@ -949,6 +956,11 @@ impl<C: Calendar> EventEngine<C> {
                     peak_overlap: 0.0,
                     largest_cluster: 1,
                     wall: true,
+                    particle: i,
+                    partner: crate::observe::Partner::Wall {
+                        axis: wall / 2,
+                        upper: wall % 2 == 1,
+                    },
                 });
                 self.calendar.invalidate(i);
                 self.predict_all(i, f64::INFINITY)

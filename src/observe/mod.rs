@@ -112,7 +112,7 @@ impl Thermo {
 }
 
 /// The other body of a contact.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum Partner {
     /// Another particle, by its id (index in the initial state).
     Particle(u32),
