@@ -67,15 +67,15 @@ impl From<&EventSummary> for EventSummaryLike {
     fn from(s: &EventSummary) -> Self {
         Self {
             t_star: s.t_star,
-            tc: s.mean_contact_duration,
-            tf: s.mean_free_time,
-            ratio: s.tc_over_tf,
-            ratio_err: s.tc_over_tf_stderr,
+            tc: s.contact.mean_contact_duration,
+            tf: s.contact.mean_free_time,
+            ratio: s.contact.tc_over_tf,
+            ratio_err: s.contact.tc_over_tf_stderr,
             eq26: s.tc_over_tf_eq26,
             eq26_exact: s.tc_over_tf_eq26_exact_constant,
             flux: s.tc_over_tf_flux_averaged,
-            multibody: s.multibody_fraction,
-            contacts: s.contacts,
+            multibody: s.contact.multibody_fraction.unwrap_or(f64::NAN),
+            contacts: s.contact.contacts,
         }
     }
 }
@@ -112,20 +112,21 @@ fn measure(scene: &Scene, file: &str) -> softgran::Result<(EventSummaryLike, f64
                 softgran::engine::driver::RunOptions {
                     threads: Some(1),
                     progress: false,
+                    output: None,
                 },
             )?;
             let eq26 = softgran::theory::contact_time::ratios(scene.volume_fraction(), s.t_star);
             EventSummaryLike {
                 t_star: s.t_star,
-                tc: s.mean_contact_duration,
-                tf: s.measured_mean_free_time,
-                ratio: s.tc_over_tf,
+                tc: s.contact.mean_contact_duration,
+                tf: s.contact.mean_free_time,
+                ratio: s.contact.tc_over_tf,
                 ratio_err: f64::NAN,
                 eq26: eq26.paper,
                 eq26_exact: eq26.exact_constant,
                 flux: eq26.flux_averaged,
                 multibody: f64::NAN,
-                contacts: s.contacts,
+                contacts: s.contact.contacts,
             }
         }
         _ => {

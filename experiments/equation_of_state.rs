@@ -388,7 +388,7 @@ fn print_tables(points: &[Point]) {
             (s.z - klm) / s.z_stderr,
             hard_sphere::compressibility_factor(p.nu),
             s.z / hard_sphere::compressibility_factor(p.nu),
-            s.contacts
+            s.contact.contacts
         );
     }
 }
@@ -423,8 +423,8 @@ fn write_outputs(out: &Path, points: &[Point], t_stars: &[f64]) -> softgran::Res
                 z_klm(p.nu),
                 hard_sphere::compressibility_factor(p.nu),
                 s.energy_relative_drift,
-                s.contacts as f64,
-                s.multibody_fraction,
+                s.contact.contacts as f64,
+                s.contact.multibody_fraction.unwrap_or(f64::NAN),
                 s.n_particles as f64,
                 p.seconds,
             ]

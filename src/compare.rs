@@ -158,42 +158,33 @@ pub fn run_mode(scene: &Scene, mode: Mode, knob: u32) -> Result<ModeRun> {
     let system = crate::init::initial_state(&scene, &derived, file)?;
     let speed = crate::units::mean_impact_speed(derived.reference_temperature);
     let clock = Instant::now();
-    let (z, psi, contact_time, drift, simulated) = match mode {
-        Mode::Dem => {
-            let s = run_dem(
-                &scene,
-                &derived,
-                system,
-                file,
-                RunOptions {
-                    threads: Some(1),
-                    progress: false,
-                },
-            )?;
-            (
-                (s.z, s.z_stderr),
-                (s.psi, s.psi_stderr),
-                s.mean_contact_duration,
-                s.energy_relative_drift,
-                s.simulated_time,
-            )
-        }
+    let s = match mode {
+        Mode::Dem => run_dem(
+            &scene,
+            &derived,
+            system,
+            file,
+            RunOptions {
+                threads: Some(1),
+                ..RunOptions::default()
+            },
+        )?,
         _ => {
             let system = if crate::init::needs_melting(&scene) {
                 melt(system, MELT_COLLISIONS)?
             } else {
                 system
             };
-            let s = run_event(&scene, &derived, system, file, None)?;
-            (
-                (s.z, s.z_stderr),
-                (s.psi, s.psi_stderr),
-                s.mean_contact_duration,
-                s.energy_relative_drift,
-                s.simulated_time,
-            )
+            run_event(&scene, &derived, system, file, None)?
         }
     };
+    let (z, psi, contact_time, drift, simulated) = (
+        (s.z, s.z_stderr),
+        (s.psi, s.psi_stderr),
+        s.contact.mean_contact_duration,
+        s.energy_relative_drift,
+        s.simulated_time,
+    );
     let wall = clock.elapsed().as_secs_f64();
     let free_times = simulated / derived.mean_free_time;
     let binary = match mode {

@@ -296,6 +296,10 @@ pub struct Output {
     /// if there is a piston, else no profiles.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile_axis: Option<Axis>,
+    /// Write every contact that ends in the measured stretch (start, end,
+    /// duration, impact speed, peak overlap, largest cluster) into
+    /// `dir/contacts.csv`. Default false.
+    pub contacts: bool,
 }
 
 impl Default for Output {
@@ -305,6 +309,7 @@ impl Default for Output {
             sample_every: Span::FreeTimes(1.0),
             trajectory: false,
             profile_axis: None,
+            contacts: false,
         }
     }
 }

@@ -42,22 +42,26 @@ fn contact_time_matches_the_flux_average_and_eq26() {
     let exact = head_on + shift;
     eprintln!(
         "t_c = {:.6e} ± {:.2e} s, oblique flux average {exact:.6e} ± {exact_err:.1e} s, t_c(v_n) flux average {head_on:.6e} s (shift {shift:.3e} s); t_c/t_f = {:.5e} ± {:.1e}, Eq. 26 exact constant {:.5e}, contacts {}",
-        s.mean_contact_duration,
-        s.mean_contact_duration_stderr,
-        s.tc_over_tf,
-        s.tc_over_tf_stderr,
+        s.contact.mean_contact_duration,
+        s.contact.mean_contact_duration_stderr,
+        s.contact.tc_over_tf,
+        s.contact.tc_over_tf_stderr,
         s.tc_over_tf_eq26_exact_constant,
-        s.contacts
+        s.contact.contacts
     );
-    assert!(s.contacts > 20_000, "statistics: {} contacts", s.contacts);
     assert!(
-        (s.mean_contact_duration - exact).abs()
-            < 3.0 * (s.mean_contact_duration_stderr.powi(2) + exact_err.powi(2)).sqrt(),
-        "t_c {} ± {} vs oblique flux average {exact} ± {exact_err}",
-        s.mean_contact_duration,
-        s.mean_contact_duration_stderr
+        s.contact.contacts > 20_000,
+        "statistics: {} contacts",
+        s.contact.contacts
     );
-    let ratio = s.tc_over_tf / s.tc_over_tf_eq26_exact_constant;
+    assert!(
+        (s.contact.mean_contact_duration - exact).abs()
+            < 3.0 * (s.contact.mean_contact_duration_stderr.powi(2) + exact_err.powi(2)).sqrt(),
+        "t_c {} ± {} vs oblique flux average {exact} ± {exact_err}",
+        s.contact.mean_contact_duration,
+        s.contact.mean_contact_duration_stderr
+    );
+    let ratio = s.contact.tc_over_tf / s.tc_over_tf_eq26_exact_constant;
     assert!((ratio - 1.0).abs() < 0.05, "t_c/t_f over Eq. 26: {ratio}");
 }
 

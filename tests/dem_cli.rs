@@ -59,7 +59,17 @@ fn dem_run_writes_a_complete_summary() {
         "mean_contact_duration",
         "seed",
         "version",
-        "block_steps",
+        "block_samples",
+        "events",
+        "substeps",
+        "mean_free_time",
+        "tc_over_tf",
+        "tc_over_tf_stderr",
+        "tc_over_tf_eq26",
+        "tc_over_tf_flux_averaged",
+        "multibody_fraction",
+        "duration_histogram",
+        "mean_time_between_contacts",
     ] {
         assert!(
             summary.get(key).is_some(),
@@ -79,8 +89,25 @@ fn dem_run_writes_a_complete_summary() {
     let dt = summary["dt"].as_f64().unwrap();
     let time = summary["simulated_time"].as_f64().unwrap();
     assert!((steps * dt / time - 1.0).abs() < 1e-9);
-    // Nothing but the summary is left in the directory.
-    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1);
+    assert_eq!(summary["substeps"], summary["steps"]);
+    // DEM tracks no clusters: the multi-body fraction is unknown (null).
+    assert!(summary["multibody_fraction"].is_null());
+    // mean_free_time is the measured one, N τ / (2 contacts), as in every mode.
+    let n = 60.0;
+    let tf = summary["mean_free_time"].as_f64().unwrap();
+    let measured = summary["measured_time"].as_f64().unwrap();
+    let contacts = summary["contacts"].as_f64().unwrap();
+    assert!((tf / (n * measured / (2.0 * contacts)) - 1.0).abs() < 1e-12);
+    // The same run files as the event-driven modes, and nothing else.
+    let mut files: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["manifest.json", "summary.json", "timeseries.csv"]);
+    let series = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert!(series.starts_with("time_s,phase,"));
+    assert!(series.lines().count() > 3, "{series}");
 }
 
 #[test]
@@ -95,6 +122,8 @@ fn collisions_per_particle_spans_count_contacts() {
         "run.duration={ collisions_per_particle = 5 }",
         "--set",
         "run.equilibrate={ seconds = 0 }",
+        "--set",
+        "initial.rescale=false",
         "--out",
         out.to_str().unwrap(),
     ]);

@@ -36,10 +36,10 @@ fn hybrid_tends_to_hard_spheres() {
         hard.z_stderr,
         hybrid.z,
         hybrid.z_stderr,
-        hard.mean_free_time,
-        hard.mean_free_time_stderr,
-        hybrid.mean_free_time,
-        hybrid.mean_free_time_stderr,
+        hard.contact.mean_free_time,
+        hard.contact.mean_free_time_stderr,
+        hybrid.contact.mean_free_time,
+        hybrid.contact.mean_free_time_stderr,
         hybrid.psi
     );
     let z_sigma = (hard.z_stderr.powi(2) + hybrid.z_stderr.powi(2)).sqrt();
@@ -47,9 +47,10 @@ fn hybrid_tends_to_hard_spheres() {
         (hard.z - hybrid.z).abs() < 3.0 * z_sigma,
         "z differs by more than 3 sigma"
     );
-    let tf_sigma =
-        (hard.mean_free_time_stderr.powi(2) + hybrid.mean_free_time_stderr.powi(2)).sqrt();
-    assert!((hard.mean_free_time - hybrid.mean_free_time).abs() < 3.0 * tf_sigma);
+    let tf_sigma = (hard.contact.mean_free_time_stderr.powi(2)
+        + hybrid.contact.mean_free_time_stderr.powi(2))
+    .sqrt();
+    assert!((hard.contact.mean_free_time - hybrid.contact.mean_free_time).abs() < 3.0 * tf_sigma);
     // The stored elastic energy vanishes: psi − 3/2 ≈ 12 ν J/T* is ~1e-5 here.
     assert!((hybrid.psi - 1.5).abs() < 1e-3);
 }
@@ -84,6 +85,7 @@ fn hybrid_agrees_with_dem_at_a_small_step() {
     let options = softgran::engine::driver::RunOptions {
         threads: Some(1),
         progress: false,
+        output: None,
     };
     let dem = softgran::engine::driver::run_dem(&dem_scene, &d, system, "dem_limit.toml", options)
         .unwrap();
@@ -97,10 +99,10 @@ fn hybrid_agrees_with_dem_at_a_small_step() {
         hybrid.psi_stderr,
         dem.psi,
         dem.psi_stderr,
-        hybrid.mean_contact_duration,
-        dem.mean_contact_duration,
-        hybrid.mean_free_time,
-        dem.measured_mean_free_time,
+        hybrid.contact.mean_contact_duration,
+        dem.contact.mean_contact_duration,
+        hybrid.contact.mean_free_time,
+        dem.contact.mean_free_time,
         hybrid.t_star,
         dem.t_star
     );
@@ -113,18 +115,72 @@ fn hybrid_agrees_with_dem_at_a_small_step() {
     );
     // DEM counts durations in whole steps of t_c/500: a bias below 1/500.
     assert!(
-        (hybrid.mean_contact_duration / dem.mean_contact_duration - 1.0).abs()
-            < 3.0 * hybrid.mean_contact_duration_stderr / hybrid.mean_contact_duration + 2e-3,
+        (hybrid.contact.mean_contact_duration / dem.contact.mean_contact_duration - 1.0).abs()
+            < 3.0 * hybrid.contact.mean_contact_duration_stderr
+                / hybrid.contact.mean_contact_duration
+                + 2e-3,
         "t_c"
     );
-    // The DEM summary has no error on t_f; its error is taken equal to the hybrid's.
     assert!(
         within(
-            hybrid.mean_free_time,
-            hybrid.mean_free_time_stderr,
-            dem.measured_mean_free_time,
-            hybrid.mean_free_time_stderr
+            hybrid.contact.mean_free_time,
+            hybrid.contact.mean_free_time_stderr,
+            dem.contact.mean_free_time,
+            dem.contact.mean_free_time_stderr
         ),
         "t_f"
     );
+    // The contact-duration histograms (units of t_c(v_c), merged to bins of
+    // 0.1 = 50 DEM steps so that whole-step durations do not alias) agree by
+    // a two-sample χ² test at p = 0.001. Both runs start from one state and
+    // stay correlated over 15 t_f (measured: χ² = 2.0 on 24 dof), so this is
+    // stricter than a test of independent samples.
+    let h = hybrid.contact.duration_histogram.as_ref().unwrap();
+    let g = dem.contact.duration_histogram.as_ref().unwrap();
+    let (chi2, dof) = two_sample_chi2(&merge(&h.counts, 4), &merge(&g.counts, 4));
+    let crit = chi2_quantile_999(dof);
+    eprintln!("duration histograms: chi2 = {chi2:.1} on {dof} dof (p = 0.001 at {crit:.1})");
+    assert!(dof >= 5, "too few populated bins: {dof}");
+    assert!(
+        chi2 < crit,
+        "duration histograms differ: chi2 {chi2} > {crit}"
+    );
+}
+
+/// Sums of `k` neighbouring bins.
+fn merge(counts: &[u64], k: usize) -> Vec<u64> {
+    counts.chunks(k).map(|c| c.iter().sum()).collect()
+}
+
+/// Two-sample χ² of histograms `a`, `b` with different totals (bins with
+/// fewer than 10 entries in total are pooled with their neighbours first):
+/// (χ², degrees of freedom = pooled bins − 1).
+fn two_sample_chi2(a: &[u64], b: &[u64]) -> (f64, usize) {
+    let mut pooled: Vec<(f64, f64)> = Vec::new();
+    let mut acc = (0.0, 0.0);
+    for (&x, &y) in a.iter().zip(b) {
+        acc.0 += x as f64;
+        acc.1 += y as f64;
+        if acc.0 + acc.1 >= 10.0 {
+            pooled.push(acc);
+            acc = (0.0, 0.0);
+        }
+    }
+    if let Some(last) = pooled.last_mut() {
+        last.0 += acc.0;
+        last.1 += acc.1;
+    }
+    let na: f64 = pooled.iter().map(|p| p.0).sum();
+    let nb: f64 = pooled.iter().map(|p| p.1).sum();
+    let chi2 = pooled
+        .iter()
+        .map(|&(x, y)| ((nb / na).sqrt() * x - (na / nb).sqrt() * y).powi(2) / (x + y))
+        .sum();
+    (chi2, pooled.len() - 1)
+}
+
+/// χ² quantile at p = 0.001 (Wilson–Hilferty, z = 3.090).
+fn chi2_quantile_999(dof: usize) -> f64 {
+    let k = dof as f64;
+    k * (1.0 - 2.0 / (9.0 * k) + 3.090 * (2.0 / (9.0 * k)).sqrt()).powi(3)
 }

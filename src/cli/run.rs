@@ -55,6 +55,7 @@ pub fn run(args: RunArgs) -> crate::Result<()> {
     let options = RunOptions {
         threads: args.threads.map(|t| t as usize),
         progress: true,
+        output: Some(scene.output.dir.clone().into()),
     };
     if scene.engine.mode == Mode::Dem {
         let summary = crate::engine::driver::run_dem(&scene, &derived, system, &file, options)?;

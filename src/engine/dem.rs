@@ -226,6 +226,7 @@ impl Kernel {
             duration: (self.step - slot.start_step) as f64 * self.dt,
             impact_speed: slot.impact_speed,
             peak_overlap: slot.peak_overlap,
+            largest_cluster: 0,
         }
     }
 }
@@ -252,6 +253,8 @@ pub struct Dem {
     grid: CellGrid,
     thermo: Thermo,
     piston_force: f64,
+    /// Step at which `thermo` was last reduced (the virial integral advances once per step).
+    thermo_step: u64,
     ended: Vec<ContactRecord>,
     counters: DemCounters,
     carry: Vec<(u32, u32, Slot)>,
@@ -340,6 +343,7 @@ impl Dem {
             motion: vec![MotionSums::default(); n_chunks],
             thermo: Thermo::default(),
             piston_force: 0.0,
+            thermo_step: 0,
             ended: Vec::new(),
             counters: DemCounters::default(),
             carry: Vec::new(),
@@ -393,6 +397,21 @@ impl Dem {
     /// Contacts that ended in the last step, in a deterministic order.
     pub fn ended_contacts(&self) -> &[ContactRecord] {
         &self.ended
+    }
+
+    /// Start time [s] (first step with overlap) of the oldest contact still
+    /// open, pair or wall (+∞ when none).
+    pub fn earliest_open_contact(&self) -> f64 {
+        let pairs = self
+            .chunks
+            .iter()
+            .flat_map(|c| &c.active)
+            .map(|s| s.start_step);
+        let walls = self.wall_slots.iter().flatten().map(|w| w.slot.start_step);
+        match pairs.chain(walls).filter(|&s| s != IDLE).min() {
+            Some(step) => self.t0 + step as f64 * self.config.dt,
+            None => f64::INFINITY,
+        }
     }
 
     /// Particle ids (index in the initial state) in storage order.
@@ -657,10 +676,18 @@ impl Dem {
             elastic,
             temperature: peculiar2 / (3.0 * nf),
             virial,
+            // Trapezoid rule over the step just made (unchanged by a rescale,
+            // which makes no step).
+            virial_integral: if self.step == self.thermo_step {
+                self.thermo.virial_integral
+            } else {
+                self.thermo.virial_integral + 0.5 * self.config.dt * (self.thermo.virial + virial)
+            },
             volume: self.boundaries.volume(time),
             momentum: velocity.map(|v| m * v),
             piston_work,
         };
+        self.thermo_step = self.step;
         Ok(())
     }
 
@@ -914,6 +941,7 @@ fn forces_of_chunk(
             *entry &= !IN_CONTACT;
             let slot = slot_of[e];
             ended.push(k.record(ids[i], Partner::Particle(ids[j]), &active[slot as usize]));
+            active[slot as usize].start_step = IDLE;
             free.push(slot);
         }
     }

@@ -1,24 +1,29 @@
-//! A scene's run on the DEM engine: equilibrate, rescale once, measure,
-//! summarise. Observers plug in through [`crate::observe::Schedule`].
+//! A scene's run on the DEM engine: equilibrate, rescale, measure,
+//! summarise, through the same observers as the event-driven modes
+//! ([`crate::observe::Schedule`]; thermo and contacts sampled every step,
+//! files every `output.sample_every`).
 //!
 //! Spans (`run.equilibrate`, then `run.duration`) are counted in steps when
 //! given in seconds or free times (Derived::span_seconds, rounded to whole
 //! steps), or in pair contacts started when given in collisions per particle
 //! (c × N / 2 contacts: each involves two particles).
 //!
-//! Rescale (`initial.rescale`, scenes with a temperature): once, at the end
-//! of equilibration, the peculiar velocities are scaled so that T equals the
-//! initial target T₀ exactly; the measured stretch then runs at fixed energy.
+//! Rescale (`initial.rescale`, scenes with a temperature), as in the
+//! event-driven modes: at the end of equilibration the peculiar velocities
+//! are scaled to the target T₀, the system re-equilibrates for 2 Enskog t_f
+//! and is rescaled again, up to [`MAX_RESCALES`] times, until the measured T
+//! is within 1 % of T₀; the measured stretch then runs at fixed energy.
 //! Energy drift is measured over the measured stretch only (after the
 //! rescale), as (E − W_piston) at the end against its value at the start.
 
 use std::time::Instant;
 
-use serde::Serialize;
-
 use super::dem::{Dem, DemConfig};
+use super::summary::{DemDetails, Parts, RunSummary};
 use crate::derived::Derived;
 use crate::error::InputError;
+use crate::observe::output::{ContactLog, TimeSeries, Trajectory, write_manifest};
+use crate::observe::profile::ProfileObserver;
 use crate::observe::{
     ContactStatistics, Observer, Phase, RunInfo, Sample, Schedule, ThermoAverages, Trigger,
     progress::Progress,
@@ -31,12 +36,15 @@ use crate::{Error, Result};
 pub const TARGET_BLOCKS: u64 = 20;
 
 /// Options of a run that are not part of the scene.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunOptions {
     /// Worker threads (None: one per core). Results do not depend on it.
     pub threads: Option<usize>,
     /// Show a progress bar (drawn only when stderr is a terminal).
     pub progress: bool,
+    /// Directory for the run files (manifest, time series, profiles,
+    /// frames); None writes nothing.
+    pub output: Option<std::path::PathBuf>,
 }
 
 /// When a phase stops.
@@ -71,90 +79,14 @@ fn estimated_steps(stop: Stop, derived: &Derived, dt: f64) -> u64 {
     }
 }
 
-/// `summary.json`: what a DEM run measured. SI units; reduced quantities named so.
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    /// Engine mode ("dem").
-    pub mode: &'static str,
-    /// softgran version.
-    pub version: &'static str,
-    /// Seed of the initial state.
-    pub seed: u64,
-    /// N [–].
-    pub n_particles: usize,
-    /// ν [–] of the initial box.
-    pub volume_fraction: f64,
-    /// ⟨T⟩* = m ⟨T⟩ / Γ over the measured stretch [–].
-    pub t_star: f64,
-    /// ⟨T⟩ over the measured stretch [m² s⁻²].
-    pub temperature: f64,
-    /// T*₀ of the start [–].
-    pub initial_t_star: f64,
-    /// dt [s].
-    pub dt: f64,
-    /// How dt was chosen.
-    pub dt_rule: crate::derived::DtRule,
-    /// t_c(v_c) / dt [–], steps per mean contact.
-    pub steps_per_contact_time: f64,
-    /// Steps done, equilibration included [–].
-    pub steps: u64,
-    /// Steps of the equilibration [–].
-    pub equilibration_steps: u64,
-    /// Simulated time, equilibration included [s].
-    pub simulated_time: f64,
-    /// Simulated time of the measured stretch [s].
-    pub measured_time: f64,
-    /// Wall-clock time of all steps [s].
-    pub wall_seconds: f64,
-    /// N × steps / wall_seconds [particle-steps s⁻¹].
-    pub particle_steps_per_second: f64,
-    /// Worker threads [–].
-    pub threads: usize,
-    /// Whether velocities were rescaled to T₀ at the end of equilibration.
-    pub rescaled: bool,
-    /// (E − W_piston)(end) / (E − W_piston)(start of measurement) − 1 [–].
-    pub energy_relative_drift: f64,
-    /// max over steps of |E − W_piston − start value| / the same scale [–].
-    pub energy_max_relative_deviation: f64,
-    /// z = 1 + ⟨W⟩/(3 N m ⟨T⟩) [–].
-    pub z: f64,
-    /// Standard error of z from block averages [–].
-    pub z_stderr: f64,
-    /// ψ = (⟨K_pec⟩ + ⟨U⟩)/(N m ⟨T⟩) [–].
-    pub psi: f64,
-    /// Standard error of ψ [–].
-    pub psi_stderr: f64,
-    /// Steps per block of the error bars [–].
-    pub block_steps: u64,
-    /// Complete blocks [–].
-    pub blocks: usize,
-    /// Pair contacts that ended in the measured stretch [–].
-    pub contacts: u64,
-    /// Wall contacts that ended in the measured stretch [–].
-    pub wall_contacts: u64,
-    /// Mean pair-contact duration, whole steps [s].
-    pub mean_contact_duration: f64,
-    /// Mean normal impact speed of pair contacts [m/s].
-    pub mean_impact_speed: f64,
-    /// Mean peak overlap of pair contacts [m].
-    pub mean_peak_overlap: f64,
-    /// 2 × contacts / N over the measured stretch [–].
-    pub collisions_per_particle: f64,
-    /// Measured mean free time N × measured_time / (2 × contacts) [s].
-    pub measured_mean_free_time: f64,
-    /// Enskog t_f at T₀ (Eq. 25) [s].
-    pub mean_free_time: f64,
-    /// t_c(v_c) at T₀ (Eqs. 22–23) [s].
-    pub contact_time: f64,
-    /// Measured mean duration / measured mean free time [–] (compare Eq. 26).
-    pub tc_over_tf: f64,
-    /// Verlet skin used [m].
-    pub skin: f64,
-    /// Verlet list builds [–].
-    pub neighbour_rebuilds: u64,
-    /// Σ m v at the end [kg m/s].
-    pub final_momentum: [f64; 3],
-}
+/// `summary.json` of a DEM run (the one summary type of every mode).
+pub type Summary = RunSummary;
+
+/// Fine blocks the measured stretch is cut into for the blocking analysis
+/// (`observe::blocks`) [–].
+pub const FINE_BLOCKS: u64 = 320;
+/// Most rescale rounds after equilibration [–].
+pub const MAX_RESCALES: usize = 5;
 
 /// Tracks E − W_piston over the measured stretch.
 #[derive(Debug, Clone, Copy, Default)]
@@ -228,7 +160,9 @@ fn check_piston_reach(
 }
 
 /// Runs a validated scene from `system` on the DEM engine. `file` names the
-/// scene in input errors. Nothing is written here.
+/// scene in input errors. With `options.output`, the manifest, time series,
+/// profiles and frames are written there while it runs; the summary is
+/// returned, not written.
 pub fn run_dem(
     scene: &Scene,
     derived: &Derived,
@@ -242,11 +176,12 @@ pub fn run_dem(
         stop_rule(scene.run.duration, derived, dt),
     ];
     check_piston_reach(scene, derived, file, stops, dt)?;
+    let settle = Stop::Steps((2.0 * derived.mean_free_time / dt).ceil() as u64);
     let planned = match stops {
         [Stop::Steps(a), Stop::Steps(b)] => Some(a + b),
         _ => None,
     };
-    let block_steps = (estimated_steps(stops[1], derived, dt) / TARGET_BLOCKS).max(1);
+    let block_steps = (estimated_steps(stops[1], derived, dt) / FINE_BLOCKS).max(1);
 
     let mut config = DemConfig::new(dt, derived.constants.radius);
     config.threads = options.threads;
@@ -254,26 +189,68 @@ pub fn run_dem(
         .threads
         .unwrap_or_else(rayon::current_num_threads)
         .max(1);
+    let boundaries = system.boundaries.clone();
+    let radius = derived.constants.radius;
     let mut dem = Dem::new(system, config)?;
-
+    let output = options.output.as_deref();
+    if let Some(dir) = output {
+        write_manifest(dir, scene, derived, file)?;
+    }
+    let every = sample_every(scene, derived);
+    let mut series = output.map(|d| TimeSeries::new(d, derived.mass / derived.constants.gamma));
+    let mut trajectory = output
+        .filter(|_| scene.output.trajectory)
+        .map(|d| Trajectory::new(d, boundaries.clone(), radius));
+    let mut profiles = scene
+        .output
+        .profile_axis
+        .or(scene.piston.map(|p| p.axis))
+        .map(|a| {
+            ProfileObserver::new(
+                a.index(),
+                boundaries.clone(),
+                radius,
+                output.map(Into::into),
+            )
+        });
+    let mut log = output
+        .filter(|_| scene.output.contacts)
+        .map(ContactLog::new);
     let mut thermo = ThermoAverages::new(block_steps);
-    let mut contacts = ContactStatistics::default();
+    let mut contacts = ContactStatistics::new(block_steps);
     let mut progress = options.progress.then(Progress::new);
     let info = RunInfo {
         mode: "dem",
         n_particles: derived.n_particles,
         mass: derived.mass,
-        radius: derived.constants.radius,
+        radius,
         dt: Some(dt),
         planned_steps: planned,
+        temperature: derived.temperature,
+        contact_time: derived.contact_time,
+        mean_free_time: derived.mean_free_time,
+        block_samples: block_steps,
     };
     let clock = Instant::now();
-    let rescaled;
+    let mut rescales = 0;
     let energy;
+    let equilibration_steps;
     {
         let mut schedule = Schedule::new();
         schedule.add(Trigger::EveryStep, &mut thermo);
-        schedule.add(Trigger::Never, &mut contacts);
+        schedule.add(Trigger::EveryStep, &mut contacts);
+        if let Some(o) = series.as_mut() {
+            schedule.add(Trigger::every_seconds(every), o);
+        }
+        if let Some(o) = trajectory.as_mut() {
+            schedule.add(Trigger::every_seconds(every), o);
+        }
+        if let Some(o) = profiles.as_mut() {
+            schedule.add(Trigger::every_seconds(every), o);
+        }
+        if let Some(o) = log.as_mut() {
+            schedule.add(Trigger::Never, o);
+        }
         if let Some(p) = progress.as_mut() {
             schedule.add(Trigger::EverySteps(64), p as &mut dyn Observer);
         }
@@ -290,11 +267,30 @@ pub fn run_dem(
             limits[0],
             None,
         )?;
-        rescaled = scene.initial.rescale && derived.temperature > 0.0;
-        if rescaled {
-            dem.rescale_temperature(derived.temperature)?;
+        if scene.initial.rescale && derived.temperature > 0.0 {
+            for _ in 0..MAX_RESCALES {
+                let measured = dem.thermo().temperature;
+                if (measured / derived.temperature - 1.0).abs() <= 0.01 && rescales > 0 {
+                    break;
+                }
+                dem.rescale_temperature(derived.temperature)?;
+                rescales += 1;
+                let steps = estimated_steps(settle, derived, dt);
+                run_phase(
+                    &mut dem,
+                    &mut schedule,
+                    Phase::Equilibration,
+                    settle,
+                    steps,
+                    None,
+                )?;
+            }
         }
+        schedule.checkpoint()?;
+        equilibration_steps = dem.steps();
         let mut watch = EnergyWatch::new(&dem);
+        // The first measured sample is the origin of the averages.
+        schedule.after_step(&sample(&dem, Phase::Measurement), &[])?;
         run_phase(
             &mut dem,
             &mut schedule,
@@ -307,56 +303,51 @@ pub fn run_dem(
         schedule.finish(&sample(&dem, Phase::Measurement))?;
     }
     let wall_seconds = clock.elapsed().as_secs_f64();
-    let eos = thermo.result();
     let counters = dem.counters();
     let steps = dem.steps();
-    let equilibration_steps = steps - eos.samples;
-    let measured_time = eos.samples as f64 * dt;
     let n = derived.n_particles as f64;
-    let measured_tf = n * measured_time / (2.0 * contacts.pair_contacts as f64);
-    let mean_duration = contacts.mean_pair_duration();
-    Ok(Summary {
-        mode: "dem",
-        version: env!("CARGO_PKG_VERSION"),
-        seed: scene.initial.seed,
-        n_particles: derived.n_particles,
-        volume_fraction: derived.volume_fraction,
-        t_star: derived.constants.t_star(eos.temperature),
-        temperature: eos.temperature,
-        initial_t_star: derived.t_star,
+    let mut summary = RunSummary::new(Parts {
+        scene,
+        derived,
+        eos: thermo.result(),
+        contact: contacts.result(),
+        profiles: profiles.as_ref(),
+        rescales,
+        energy_relative_drift: energy.0,
+        simulated_time: dem.time(),
+        wall_seconds,
+        events: 0,
+        substeps: steps,
+        final_momentum: dem.thermo().momentum,
+    });
+    summary.dem = Some(DemDetails {
         dt,
         dt_rule: derived.dem_dt_rule,
         steps_per_contact_time: derived.contact_time / dt,
         steps,
         equilibration_steps,
-        simulated_time: dem.time(),
-        measured_time,
-        wall_seconds,
         particle_steps_per_second: n * steps as f64 / wall_seconds,
         threads,
-        rescaled,
-        energy_relative_drift: energy.0,
         energy_max_relative_deviation: energy.1,
-        z: eos.z,
-        z_stderr: eos.z_stderr,
-        psi: eos.psi,
-        psi_stderr: eos.psi_stderr,
-        block_steps: eos.block_samples,
-        blocks: eos.blocks,
-        contacts: contacts.pair_contacts,
-        wall_contacts: contacts.wall_contacts,
-        mean_contact_duration: mean_duration,
-        mean_impact_speed: contacts.mean_pair_impact_speed(),
-        mean_peak_overlap: contacts.mean_pair_peak_overlap(),
-        collisions_per_particle: 2.0 * contacts.pair_contacts as f64 / n,
-        measured_mean_free_time: measured_tf,
-        mean_free_time: derived.mean_free_time,
+        enskog_mean_free_time: derived.mean_free_time,
         contact_time: derived.contact_time,
-        tc_over_tf: mean_duration / measured_tf,
         skin: dem.config().skin,
         neighbour_rebuilds: counters.rebuilds,
-        final_momentum: dem.thermo().momentum,
-    })
+    });
+    Ok(summary)
+}
+
+/// Seconds between file samples (`output.sample_every`) [s].
+fn sample_every(scene: &Scene, derived: &Derived) -> f64 {
+    let every = match scene.output.sample_every {
+        Span::CollisionsPerParticle(c) => c * derived.mean_free_time,
+        span => derived.span_seconds(span).unwrap_or(derived.mean_free_time),
+    };
+    if every.is_finite() && every > 0.0 {
+        every
+    } else {
+        derived.mean_free_time
+    }
 }
 
 fn sample(dem: &Dem, phase: Phase) -> Sample<'_> {
@@ -368,6 +359,7 @@ fn sample(dem: &Dem, phase: Phase) -> Sample<'_> {
         ids: dem.ids(),
         positions: dem.positions(),
         velocities: dem.velocities(),
+        open_since: dem.earliest_open_contact(),
     }
 }
 
@@ -385,6 +377,8 @@ fn run_phase(
     let first_contacts = dem.counters().pair_contacts_started;
     let diameter = 2.0 * dem.constants().radius;
     let give_up = estimate.saturating_mul(100).max(1000);
+    // Files are checkpointed twenty times a phase (and at its end).
+    let checkpoint_every = (estimate / 20).max(1);
     loop {
         let done = match stop {
             Stop::Steps(s) => dem.steps() - first_step >= s,
@@ -417,5 +411,8 @@ fn run_phase(
             w.observe(dem);
         }
         schedule.after_step(&sample(dem, phase), dem.ended_contacts())?;
+        if (dem.steps() - first_step) % checkpoint_every == 0 {
+            schedule.checkpoint()?;
+        }
     }
 }

@@ -1042,6 +1042,19 @@ impl<C: Calendar> EventEngine<C> {
         energy
     }
 
+    /// Start time [s] of the oldest contact still open (+∞ when none):
+    /// observers use it to know that no contact which started earlier can
+    /// still end.
+    pub fn earliest_open_contact(&self) -> f64 {
+        let offset = self.time() - self.now;
+        self.clusters
+            .iter()
+            .flatten()
+            .flat_map(|c| &c.contacts)
+            .map(|c| offset + c.opened)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Overlap [m] of a contact at local time `t` on the members' lines, and
     /// the unit normal from `a` towards its partner (for a wall: from the
     /// particle into the wall), and the centre distance [m].

@@ -14,7 +14,8 @@ pub mod dem;
 pub mod driver;
 pub mod event_driver;
 pub mod event_loop;
-pub mod event_output;
 pub mod grid;
+pub mod summary;
 
 pub use event_loop::{ContactModel, ContactRecord, EventEngine, EventStatistics};
+pub use summary::RunSummary;

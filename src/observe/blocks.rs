@@ -1,12 +1,37 @@
-//! Block averages with standard errors (Flyvbjerg–Petersen blocking, one level).
+//! Block averages with standard errors by a blocking analysis
+//! (Flyvbjerg & Petersen, J. Chem. Phys. 91, 461 (1989)).
 //!
-//! Samples are grouped into consecutive blocks of a fixed number of samples;
-//! each block gives one estimate of each ratio, and the standard error of the
-//! mean is the spread of the block estimates over sqrt(number of blocks − 1).
-//! Blocks should be longer than the correlation time of the observable (a few
-//! mean free times); the caller states the block length it chose.
+//! A run is cut into consecutive *fine blocks* of a fixed number of samples;
+//! each fine block keeps the sums of `K` extensive quantities (for instance
+//! the virial integral ΔW and ∫T dt over the block). An estimate is a ratio
+//! of two linear forms of the totals, R = a(Σ) / b(Σ), and its standard error
+//! at one blocking level (blocks of 2^L fine blocks) is the delta-method
+//! value
+//!
+//! σ_R² = Σ_b (a_b − R b_b)² / (n (n − 1) b̄²),
+//!
+//! which needs no division by a single block's denominator (a block without
+//! contacts is fine). Correlated samples make the small-block levels too
+//! optimistic; the levels rise to a plateau once blocks are longer than the
+//! correlation time. The reported error is the largest over every level that
+//! still has at least [`MIN_BLOCKS`] blocks, a conservative reading of the
+//! plateau, and the level it came from is reported with it.
 
-/// Running block sums of `K` quantities.
+/// Fewest blocks a level may have to count in the error estimate [–].
+pub const MIN_BLOCKS: usize = 20;
+
+/// A ratio estimate with its blocked standard error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// R = a(totals) / b(totals), over every sample.
+    pub value: f64,
+    /// Standard error (NaN with fewer than 2 complete fine blocks).
+    pub stderr: f64,
+    /// Blocks at the level that gave `stderr` [–].
+    pub blocks: usize,
+}
+
+/// Running fine-block sums of `K` quantities.
 #[derive(Debug, Clone)]
 pub struct BlockAverages<const K: usize> {
     block_len: u64,
@@ -18,7 +43,7 @@ pub struct BlockAverages<const K: usize> {
 }
 
 impl<const K: usize> BlockAverages<K> {
-    /// Blocks of `block_len` samples (at least 1).
+    /// Fine blocks of `block_len` samples (at least 1).
     pub fn new(block_len: u64) -> Self {
         Self {
             block_len: block_len.max(1),
@@ -26,16 +51,17 @@ impl<const K: usize> BlockAverages<K> {
             current: [0.0; K],
             total: [0.0; K],
             samples: 0,
-            blocks: Vec::with_capacity(64),
+            blocks: Vec::with_capacity(512),
         }
     }
 
-    /// Samples per block [–].
+    /// Samples per fine block [–].
     pub fn block_len(&self) -> u64 {
         self.block_len
     }
 
-    /// Complete blocks so far [–] (an incomplete last block is not used for errors).
+    /// Complete fine blocks so far [–] (an incomplete last block counts in
+    /// the totals, not in the errors).
     pub fn n_blocks(&self) -> usize {
         self.blocks.len()
     }
@@ -54,56 +80,149 @@ impl<const K: usize> BlockAverages<K> {
         self.samples += 1;
         self.in_block += 1;
         if self.in_block == self.block_len {
-            let n = self.block_len as f64;
-            self.blocks.push(self.current.map(|s| s / n));
+            self.blocks.push(self.current);
             self.current = [0.0; K];
             self.in_block = 0;
         }
     }
 
-    /// Mean of every quantity over all samples (NaN before the first).
+    /// Sums of every quantity over all samples.
+    pub fn totals(&self) -> [f64; K] {
+        self.total
+    }
+
+    /// Mean of every quantity per sample (NaN before the first).
     pub fn means(&self) -> [f64; K] {
         let n = self.samples as f64;
         self.total.map(|s| s / n)
     }
 
-    /// Estimate f(means) over all samples, and its standard error from the
-    /// spread of f over the complete blocks (NaN with fewer than 2 blocks).
-    pub fn ratio(&self, f: impl Fn(&[f64; K]) -> f64) -> (f64, f64) {
-        let value = f(&self.means());
-        let nb = self.blocks.len();
-        if nb < 2 {
-            return (value, f64::NAN);
+    /// R = a(Σ)/b(Σ) for linear forms `a`, `b` of the sums, with the blocked
+    /// standard error described in the module docs.
+    pub fn ratio(&self, a: impl Fn(&[f64; K]) -> f64, b: impl Fn(&[f64; K]) -> f64) -> Estimate {
+        let value = a(&self.total) / b(&self.total);
+        let mut best = Estimate {
+            value,
+            stderr: f64::NAN,
+            blocks: 0,
+        };
+        let mut level: Vec<[f64; K]> = self.blocks.clone();
+        loop {
+            let n = level.len();
+            if n < 2 {
+                break;
+            }
+            let ab: Vec<(f64, f64)> = level.iter().map(|s| (a(s), b(s))).collect();
+            let mean_b = ab.iter().map(|p| p.1).sum::<f64>() / n as f64;
+            let var = ab.iter().map(|(x, y)| (x - value * y).powi(2)).sum::<f64>()
+                / (n as f64 * (n as f64 - 1.0));
+            let se = var.sqrt() / mean_b.abs();
+            // The finest level always counts (so short runs still get an
+            // error); coarser ones while they keep MIN_BLOCKS blocks.
+            if best.stderr.is_nan() || se > best.stderr {
+                best.stderr = se;
+                best.blocks = n;
+            }
+            if n / 2 < MIN_BLOCKS {
+                break;
+            }
+            level = level
+                .chunks_exact(2)
+                .map(|pair| {
+                    let mut s = pair[0];
+                    for (k, v) in pair[1].iter().enumerate() {
+                        s[k] += v;
+                    }
+                    s
+                })
+                .collect();
         }
-        let estimates = self.blocks.iter().map(&f);
-        let mean = estimates.clone().sum::<f64>() / nb as f64;
-        let var = estimates.map(|e| (e - mean).powi(2)).sum::<f64>() / (nb - 1) as f64;
-        (value, (var / nb as f64).sqrt())
+        best
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// The mean of AR(1) samples x_k = ρ x_{k−1} + ε_k: its true standard
+    /// error is σ_x sqrt((1 + ρ)/((1 − ρ) n)) for n ≫ the correlation time.
+    fn ar1(rho: f64, n: usize, seed: u64) -> Vec<f64> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut x = 0.0;
+        (0..n)
+            .map(|_| {
+                let e: f64 = StandardNormal.sample(&mut rng);
+                x = rho * x + e;
+                x
+            })
+            .collect()
+    }
 
     #[test]
-    fn block_error_of_independent_samples_matches_the_textbook_value() {
-        // Alternating ±1: every block of 2 averages exactly 0, so the blocked
-        // error is 0 while the mean is 0; blocks of 1 give 1/sqrt(n).
-        let mut b = BlockAverages::<1>::new(2);
-        let mut c = BlockAverages::<1>::new(1);
-        for i in 0..100 {
-            let x = if i % 2 == 0 { 1.0 } else { -1.0 };
-            b.push([x]);
-            c.push([x]);
+    fn independent_samples_give_the_textbook_error() {
+        let xs = ar1(0.0, 64_000, 1);
+        let mut b = BlockAverages::<2>::new(100);
+        for &x in &xs {
+            b.push([x, 1.0]);
         }
-        assert_eq!(b.n_blocks(), 50);
-        let (m, e) = b.ratio(|v| v[0]);
-        assert_eq!((m, e), (0.0, 0.0));
-        let (_, e) = c.ratio(|v| v[0]);
-        // Sample variance 100/99 over 100 samples.
-        assert!((e - (100.0f64 / 99.0 / 100.0).sqrt()).abs() < 1e-12);
-        let short = BlockAverages::<1>::new(1000);
-        assert!(short.ratio(|v| v[0]).1.is_nan());
+        let est = b.ratio(|v| v[0], |v| v[1]);
+        let exact = 1.0 / (xs.len() as f64).sqrt();
+        // 640 fine blocks; the max over levels down to 20 blocks is a
+        // conservative estimate: within +50 % / −20 % of the exact value.
+        assert!(
+            est.stderr > 0.8 * exact && est.stderr < 1.5 * exact,
+            "{} vs {exact}",
+            est.stderr
+        );
+        assert!(est.value.abs() < 4.0 * exact);
+    }
+
+    #[test]
+    fn correlated_samples_are_not_underestimated() {
+        // ρ = 0.95: correlation time ≈ 20 samples, error 6.2× the naive one.
+        let rho: f64 = 0.95;
+        let n = 200_000;
+        let xs = ar1(rho, n, 7);
+        let sigma_x = (1.0 / (1.0 - rho * rho)).sqrt();
+        let exact = sigma_x * ((1.0 + rho) / ((1.0 - rho) * n as f64)).sqrt();
+        // Fine blocks of 10 samples: shorter than the correlation time, so a
+        // single-level error at the finest level is far too small…
+        let mut b = BlockAverages::<2>::new(10);
+        for &x in &xs {
+            b.push([x, 1.0]);
+        }
+        let finest = {
+            let m: Vec<f64> = b.blocks.iter().map(|s| s[0] / s[1]).collect();
+            let mean = m.iter().sum::<f64>() / m.len() as f64;
+            (m.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
+                / (m.len() as f64 * (m.len() as f64 - 1.0)))
+                .sqrt()
+        };
+        assert!(finest < 0.6 * exact, "finest {finest} vs {exact}");
+        // …while the blocking analysis reaches the plateau.
+        let est = b.ratio(|v| v[0], |v| v[1]);
+        assert!(
+            est.stderr > 0.8 * exact && est.stderr < 1.6 * exact,
+            "{} vs {exact}",
+            est.stderr
+        );
+        assert!(est.blocks < b.n_blocks());
+    }
+
+    #[test]
+    fn ratio_of_sums_and_short_runs() {
+        // Blocks with a zero denominator are fine: R = Σa/Σb.
+        let mut b = BlockAverages::<2>::new(1);
+        for (x, y) in [(1.0, 0.0), (3.0, 2.0), (2.0, 2.0), (2.0, 0.0)] {
+            b.push([x, y]);
+        }
+        let est = b.ratio(|v| v[0], |v| v[1]);
+        assert_eq!(est.value, 2.0);
+        assert!(est.stderr.is_finite());
+        let short = BlockAverages::<2>::new(1000);
+        assert!(short.ratio(|v| v[0], |v| v[1]).stderr.is_nan());
     }
 }

@@ -15,6 +15,7 @@
 
 pub mod blocks;
 pub mod contacts;
+pub mod output;
 pub mod profile;
 pub mod progress;
 pub mod shock;
@@ -53,6 +54,18 @@ pub struct RunInfo {
     pub dt: Option<f64>,
     /// Total number of steps planned, when known in advance (for progress bars).
     pub planned_steps: Option<u64>,
+    /// Reference temperature T₀ of the scene [m² s⁻²] (0 for a start at
+    /// rest): the unit of the impact-speed histogram is sqrt(T₀).
+    pub temperature: f64,
+    /// t_c(v_c) at T₀ (Eqs. 22–23) [s]: the unit of the contact-duration
+    /// histogram (NaN for a start at rest).
+    pub contact_time: f64,
+    /// Enskog mean free time at T₀ (Eq. 25) [s]: the unit of the histogram
+    /// of times between contacts (NaN for a start at rest).
+    pub mean_free_time: f64,
+    /// Samples per fine block of the averaging observers [–] (their error
+    /// bars come from a blocking analysis over these, `observe::blocks`).
+    pub block_samples: u64,
 }
 
 /// Global thermodynamic reduction of the state at one instant.
@@ -77,8 +90,14 @@ pub struct Thermo {
     /// W = Σ_pairs r_ij·F_ij + Σ_wall contacts h F [J]: the contact virial,
     /// with a wall contact counted as a pair whose partner sits on the wall
     /// plane at the centre's distance h (so that (2 K_pec + W)/(3V) is the
-    /// pressure the walls feel).
+    /// pressure the walls feel), at this instant. Event-driven engines report
+    /// NaN here (hard collisions are impulsive) and give the integral below.
     pub virial: f64,
+    /// ∫₀ᵗ W dt' [J s]: the time integral of the contact virial (DEM: pairs
+    /// and walls, as `virial`; event engines: pair contacts only) (Σ r_ij·Δp_ij over hard collisions; the kick-weighted
+    /// sum over sub-steps in hybrid mode; the trapezoid rule over steps in
+    /// DEM). z over a stretch is 1 + ΔI/(3 N m ∫T dt).
+    pub virial_integral: f64,
     /// V [m³] between the walls (the whole box on periodic axes) at this time.
     pub volume: f64,
     /// Σ m v [kg m/s].
@@ -147,6 +166,10 @@ pub struct ContactRecord {
     pub impact_speed: f64,
     /// Largest overlap δ seen at a step [m].
     pub peak_overlap: f64,
+    /// Largest cluster (connected component of the contact graph) the
+    /// contact belonged to [particles]; 0 when the engine does not track
+    /// clusters (DEM).
+    pub largest_cluster: u32,
 }
 
 impl ContactRecord {
@@ -174,6 +197,8 @@ pub struct Sample<'a> {
     pub positions: &'a [[f64; 3]],
     /// Velocities [m/s] in storage order.
     pub velocities: &'a [[f64; 3]],
+    /// Start time [s] of the oldest contact still open (+∞ when none).
+    pub open_since: f64,
 }
 
 /// An observer: measures something along a run.
@@ -189,6 +214,12 @@ pub trait Observer {
     /// Called after every step with the contacts that ended in it (in a
     /// deterministic order), whatever the trigger.
     fn contacts(&mut self, _phase: Phase, _ended: &[ContactRecord]) -> Result<()> {
+        Ok(())
+    }
+
+    /// Called at safe points (block ends): write what is complete so far,
+    /// atomically, so that an interrupted run keeps it.
+    fn checkpoint(&mut self) -> Result<()> {
         Ok(())
     }
 
@@ -234,6 +265,45 @@ impl<'a> Schedule<'a> {
             if trigger.fires(sample.step, sample.time) {
                 o.sample(sample)?;
             }
+        }
+        Ok(())
+    }
+
+    /// The earliest time after `now` [s] at which a time trigger is due
+    /// (None when no trigger is timed). Event-driven engines stop there, so
+    /// that time-triggered samples are taken at exactly their due times.
+    pub fn next_due(&self, now: f64) -> Option<f64> {
+        self.entries
+            .iter()
+            .filter_map(|(t, _)| t.next_due(now))
+            .min_by(f64::total_cmp)
+    }
+
+    /// Whether any observer's trigger is due at `time` [s] (step triggers
+    /// always are).
+    pub fn due(&self, time: f64) -> bool {
+        self.entries.iter().any(|(t, _)| match t {
+            Trigger::EveryStep | Trigger::EverySteps(_) => true,
+            Trigger::Never => false,
+            timed => timed.next_due(time).is_some_and(|d| d <= time),
+        })
+    }
+
+    /// Streams contacts that ended to every observer without a sample.
+    pub fn contacts(&mut self, phase: Phase, ended: &[ContactRecord]) -> Result<()> {
+        if ended.is_empty() {
+            return Ok(());
+        }
+        for (_, o) in &mut self.entries {
+            o.contacts(phase, ended)?;
+        }
+        Ok(())
+    }
+
+    /// Runs every `checkpoint` hook.
+    pub fn checkpoint(&mut self) -> Result<()> {
+        for (_, o) in &mut self.entries {
+            o.checkpoint()?;
         }
         Ok(())
     }
