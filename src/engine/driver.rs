@@ -22,10 +22,9 @@ use super::dem::{Dem, DemConfig};
 use super::summary::{DemDetails, Parts, RunSummary};
 use crate::derived::Derived;
 use crate::error::InputError;
-use crate::observe::output::{ContactLog, TimeSeries, Trajectory, write_manifest};
-use crate::observe::profile::ProfileObserver;
+use crate::observe::output::{RunFiles, run_info};
 use crate::observe::{
-    ContactStatistics, Observer, Phase, RunInfo, Sample, Schedule, ThermoAverages, Trigger,
+    ContactStatistics, Observer, Phase, Sample, Schedule, ThermoAverages, Trigger,
     progress::Progress,
 };
 use crate::scene::{Scene, Span};
@@ -190,47 +189,12 @@ pub fn run_dem(
         .unwrap_or_else(rayon::current_num_threads)
         .max(1);
     let boundaries = system.boundaries.clone();
-    let radius = derived.constants.radius;
     let mut dem = Dem::new(system, config)?;
-    let output = options.output.as_deref();
-    if let Some(dir) = output {
-        write_manifest(dir, scene, derived, file)?;
-    }
-    let every = sample_every(scene, derived);
-    let mut series = output.map(|d| TimeSeries::new(d, derived.mass / derived.constants.gamma));
-    let mut trajectory = output
-        .filter(|_| scene.output.trajectory)
-        .map(|d| Trajectory::new(d, boundaries.clone(), radius));
-    let mut profiles = scene
-        .output
-        .profile_axis
-        .or(scene.piston.map(|p| p.axis))
-        .map(|a| {
-            ProfileObserver::new(
-                a.index(),
-                boundaries.clone(),
-                radius,
-                output.map(Into::into),
-            )
-        });
-    let mut log = output
-        .filter(|_| scene.output.contacts)
-        .map(ContactLog::new);
+    let mut files = RunFiles::open(scene, derived, file, &boundaries, options.output.as_deref())?;
     let mut thermo = ThermoAverages::new(block_steps);
     let mut contacts = ContactStatistics::new(block_steps);
     let mut progress = options.progress.then(Progress::new);
-    let info = RunInfo {
-        mode: "dem",
-        n_particles: derived.n_particles,
-        mass: derived.mass,
-        radius,
-        dt: Some(dt),
-        planned_steps: planned,
-        temperature: derived.temperature,
-        contact_time: derived.contact_time,
-        mean_free_time: derived.mean_free_time,
-        block_samples: block_steps,
-    };
+    let info = run_info(derived, "dem", Some(dt), planned, block_steps);
     let clock = Instant::now();
     let mut rescales = 0;
     let energy;
@@ -239,18 +203,7 @@ pub fn run_dem(
         let mut schedule = Schedule::new();
         schedule.add(Trigger::EveryStep, &mut thermo);
         schedule.add(Trigger::EveryStep, &mut contacts);
-        if let Some(o) = series.as_mut() {
-            schedule.add(Trigger::every_seconds(every), o);
-        }
-        if let Some(o) = trajectory.as_mut() {
-            schedule.add(Trigger::every_seconds(every), o);
-        }
-        if let Some(o) = profiles.as_mut() {
-            schedule.add(Trigger::every_seconds(every), o);
-        }
-        if let Some(o) = log.as_mut() {
-            schedule.add(Trigger::Never, o);
-        }
+        files.add_to(&mut schedule, dem.time());
         if let Some(p) = progress.as_mut() {
             schedule.add(Trigger::EverySteps(64), p as &mut dyn Observer);
         }
@@ -311,7 +264,7 @@ pub fn run_dem(
         derived,
         eos: thermo.result(),
         contact: contacts.result(),
-        profiles: profiles.as_ref(),
+        profiles: files.profiles.as_ref(),
         rescales,
         energy_relative_drift: energy.0,
         simulated_time: dem.time(),
@@ -335,19 +288,6 @@ pub fn run_dem(
         neighbour_rebuilds: counters.rebuilds,
     });
     Ok(summary)
-}
-
-/// Seconds between file samples (`output.sample_every`) [s].
-fn sample_every(scene: &Scene, derived: &Derived) -> f64 {
-    let every = match scene.output.sample_every {
-        Span::CollisionsPerParticle(c) => c * derived.mean_free_time,
-        span => derived.span_seconds(span).unwrap_or(derived.mean_free_time),
-    };
-    if every.is_finite() && every > 0.0 {
-        every
-    } else {
-        derived.mean_free_time
-    }
 }
 
 fn sample(dem: &Dem, phase: Phase) -> Sample<'_> {

@@ -30,10 +30,9 @@ use crate::derived::Derived;
 use crate::error::InputError;
 use crate::event::Calendar;
 use crate::observe::contacts::ContactStatistics;
-use crate::observe::output::{ContactLog, TimeSeries, Trajectory, write_manifest};
-use crate::observe::profile::ProfileObserver;
+use crate::observe::output::{RunFiles, run_info};
 use crate::observe::{
-    ContactRecord, Observer, Phase, RunInfo, Sample, Schedule, Thermo, ThermoAverages, Trigger,
+    ContactRecord, Observer, Phase, Sample, Schedule, Thermo, ThermoAverages, Trigger,
 };
 use crate::scene::{Mode, Scene, Span};
 use crate::system::System;
@@ -121,58 +120,15 @@ pub fn run_event(
     }
     let clock = Instant::now();
     let boundaries = system.boundaries.clone();
-    let radius = derived.constants.radius;
     let mut engine: EventEngine = EventEngine::new(system, model)?;
-    if let Some(dir) = output {
-        write_manifest(dir, scene, derived, file)?;
-    }
-    let every = sample_interval(scene, derived);
-    let mut series = output.map(|d| TimeSeries::new(d, derived.mass / derived.constants.gamma));
-    let mut trajectory = output
-        .filter(|_| scene.output.trajectory)
-        .map(|d| Trajectory::new(d, boundaries.clone(), radius));
-    let mut profiles = scene
-        .output
-        .profile_axis
-        .or(scene.piston.map(|p| p.axis))
-        .map(|a| {
-            ProfileObserver::new(
-                a.index(),
-                boundaries.clone(),
-                radius,
-                output.map(Into::into),
-            )
-        });
-    let mut log = output
-        .filter(|_| scene.output.contacts)
-        .map(ContactLog::new);
+    let mut files = RunFiles::open(scene, derived, file, &boundaries, output)?;
     let mut thermo = ThermoAverages::new(1);
     let mut contacts = ContactStatistics::new(1);
-    let info = RunInfo {
-        mode: scene.engine.mode.name(),
-        n_particles: derived.n_particles,
-        mass: derived.mass,
-        radius,
-        dt: None,
-        planned_steps: None,
-        temperature: derived.temperature,
-        contact_time: derived.contact_time,
-        mean_free_time: derived.mean_free_time,
-        block_samples: 1,
-    };
-    for o in [
-        series.as_mut().map(|o| o as &mut dyn Observer),
-        trajectory.as_mut().map(|o| o as &mut dyn Observer),
-        profiles.as_mut().map(|o| o as &mut dyn Observer),
-        log.as_mut().map(|o| o as &mut dyn Observer),
-        Some(&mut thermo as &mut dyn Observer),
-        Some(&mut contacts as &mut dyn Observer),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        o.setup(&info)?;
-    }
+    let info = run_info(derived, scene.engine.mode.name(), None, None, 1);
+    files.setup(&info)?;
+    let every = files.every;
+    thermo.setup(&info)?;
+    contacts.setup(&info)?;
     let progress = progress_bar(
         ((equilibrate + duration) / derived.mean_free_time.max(f64::MIN_POSITIVE)).ceil() as u64,
         "free times",
@@ -187,14 +143,7 @@ pub fn run_event(
     let mut rescales = 0;
     {
         let mut schedule = Schedule::new();
-        add_files(
-            &mut schedule,
-            now,
-            every,
-            &mut series,
-            &mut trajectory,
-            &mut profiles,
-        );
+        files.add_to(&mut schedule, now);
         schedule.add(Trigger::every_seconds_from(now, every), &mut contacts);
         let t_eq = now + equilibrate;
         while now < t_eq {
@@ -247,19 +196,9 @@ pub fn run_event(
         .collect();
     {
         let mut schedule = Schedule::new();
-        add_files(
-            &mut schedule,
-            start,
-            every,
-            &mut series,
-            &mut trajectory,
-            &mut profiles,
-        );
+        files.add_to(&mut schedule, start);
         schedule.add(Trigger::at_times(times.clone()), &mut thermo);
         schedule.add(Trigger::at_times(times), &mut contacts);
-        if let Some(o) = log.as_mut() {
-            schedule.add(Trigger::Never, o);
-        }
         for c in 1..=CHECKPOINTS {
             let until = if c == CHECKPOINTS {
                 end
@@ -306,7 +245,7 @@ pub fn run_event(
         derived,
         eos: thermo.result(),
         contact: contacts.result(),
-        profiles: profiles.as_ref(),
+        profiles: files.profiles.as_ref(),
         rescales,
         energy_relative_drift: (energy_end - energy_start) / scale,
         simulated_time: engine.time(),
@@ -320,41 +259,6 @@ pub fn run_event(
         stale_events: engine.stale_dropped(),
     });
     Ok(summary)
-}
-
-/// Seconds between file samples (`output.sample_every`; one t_f by default
-/// when it cannot be converted) [s].
-fn sample_interval(scene: &Scene, derived: &Derived) -> f64 {
-    let every = match scene.output.sample_every {
-        Span::CollisionsPerParticle(c) => c * derived.mean_free_time,
-        span => derived.span_seconds(span).unwrap_or(derived.mean_free_time),
-    };
-    if every.is_finite() && every > 0.0 {
-        every
-    } else {
-        derived.mean_free_time
-    }
-}
-
-/// Adds the file observers (and profiles) to `schedule`, due from `from`
-/// every `every` seconds.
-fn add_files<'a>(
-    schedule: &mut Schedule<'a>,
-    from: f64,
-    every: f64,
-    series: &'a mut Option<TimeSeries>,
-    trajectory: &'a mut Option<Trajectory>,
-    profiles: &'a mut Option<ProfileObserver>,
-) {
-    if let Some(o) = series.as_mut() {
-        schedule.add(Trigger::every_seconds_from(from, every), o);
-    }
-    if let Some(o) = trajectory.as_mut() {
-        schedule.add(Trigger::every_seconds_from(from, every), o);
-    }
-    if let Some(o) = profiles.as_mut() {
-        schedule.add(Trigger::every_seconds_from(from, every), o);
-    }
 }
 
 /// Runs the engine to `until` [s], stopping at every due time of the

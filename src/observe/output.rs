@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::profile::ProfileObserver;
 use super::writer::{write_json_atomic, write_text_atomic};
 use super::{ContactRecord, Observer, Partner, Phase, Sample};
 use crate::Result;
@@ -233,5 +234,127 @@ impl Observer for ContactLog {
 
     fn finish(&mut self, _sample: &Sample<'_>) -> Result<()> {
         self.checkpoint()
+    }
+}
+
+/// The file observers of a run, as a scene asks for them: the time series
+/// (whenever there is an output directory), trajectory frames, slab profiles
+/// (kept in memory for the shock fit even without a directory) and the
+/// contact log; all but the log sample every `every` seconds.
+#[derive(Debug)]
+pub struct RunFiles {
+    /// `timeseries.csv`.
+    pub series: Option<TimeSeries>,
+    /// `trajectory/frame_*.xyz`.
+    pub trajectory: Option<Trajectory>,
+    /// Slab profiles (`profiles.csv`).
+    pub profiles: Option<ProfileObserver>,
+    /// `contacts.csv`.
+    pub log: Option<ContactLog>,
+    /// Sampling interval `output.sample_every` in seconds [s].
+    pub every: f64,
+}
+
+impl RunFiles {
+    /// Writes the manifest into `output` (if any) and opens the observers a
+    /// scene asks for, for particles in `boundaries`.
+    pub fn open(
+        scene: &Scene,
+        derived: &Derived,
+        file: &str,
+        boundaries: &Boundaries,
+        output: Option<&Path>,
+    ) -> Result<Self> {
+        if let Some(dir) = output {
+            write_manifest(dir, scene, derived, file)?;
+        }
+        let radius = derived.constants.radius;
+        let every = match scene.output.sample_every {
+            crate::scene::Span::CollisionsPerParticle(c) => c * derived.mean_free_time,
+            span => derived.span_seconds(span).unwrap_or(derived.mean_free_time),
+        };
+        Ok(Self {
+            series: output.map(|d| TimeSeries::new(d, derived.mass / derived.constants.gamma)),
+            trajectory: output
+                .filter(|_| scene.output.trajectory)
+                .map(|d| Trajectory::new(d, boundaries.clone(), radius)),
+            profiles: scene
+                .output
+                .profile_axis
+                .or(scene.piston.map(|p| p.axis))
+                .map(|a| {
+                    ProfileObserver::new(
+                        a.index(),
+                        boundaries.clone(),
+                        radius,
+                        output.map(Into::into),
+                    )
+                }),
+            log: output
+                .filter(|_| scene.output.contacts)
+                .map(ContactLog::new),
+            every: if every.is_finite() && every > 0.0 {
+                every
+            } else {
+                derived.mean_free_time
+            },
+        })
+    }
+
+    /// Adds every open observer to `schedule`, the sampled ones due from
+    /// `from` [s] on every `every` seconds, the log on contacts only.
+    pub fn add_to<'a>(&'a mut self, schedule: &mut super::Schedule<'a>, from: f64) {
+        let every = self.every;
+        let timed = || super::Trigger::every_seconds_from(from, every);
+        if let Some(o) = self.series.as_mut() {
+            schedule.add(timed(), o);
+        }
+        if let Some(o) = self.trajectory.as_mut() {
+            schedule.add(timed(), o);
+        }
+        if let Some(o) = self.profiles.as_mut() {
+            schedule.add(timed(), o);
+        }
+        if let Some(o) = self.log.as_mut() {
+            schedule.add(super::Trigger::Never, o);
+        }
+    }
+
+    /// Runs the `setup` hook of every open observer.
+    pub fn setup(&mut self, info: &super::RunInfo) -> Result<()> {
+        let observers: [Option<&mut dyn Observer>; 4] = [
+            self.series.as_mut().map(|o| o as &mut dyn Observer),
+            self.trajectory.as_mut().map(|o| o as &mut dyn Observer),
+            self.profiles.as_mut().map(|o| o as &mut dyn Observer),
+            self.log.as_mut().map(|o| o as &mut dyn Observer),
+        ];
+        for o in observers.into_iter().flatten() {
+            o.setup(info)?;
+        }
+        Ok(())
+    }
+}
+
+/// What every observer may need before the first step, for a scene run in
+/// `mode` with step `dt` (None: event-driven), `planned_steps` when known,
+/// and fine blocks of `block_samples` samples.
+pub fn run_info(
+    derived: &Derived,
+    mode: &'static str,
+    dt: Option<f64>,
+    planned_steps: Option<u64>,
+    block_samples: u64,
+) -> super::RunInfo {
+    super::RunInfo {
+        mode,
+        n_particles: derived.n_particles,
+        mass: derived.mass,
+        radius: derived.constants.radius,
+        dt,
+        planned_steps,
+        temperature: derived.temperature,
+        contact_time: derived.contact_time,
+        mean_free_time: derived.mean_free_time,
+        block_samples,
     }
 }
