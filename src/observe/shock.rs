@@ -6,10 +6,14 @@
 //! 2. plateau: the mean solid fraction ν₁ of the bins from the piston to
 //!    the front zone (the front bin less [`FRONT_ZONE_BINS`] bins and
 //!    [`FRONT_ZONE_PATHS`] mean free paths λ₀), starting from a first front
-//!    estimate (the first bin back below 1.15 ν₀), iterated three times with
+//!    estimate (the first bin back below [`FRONT_GUESS`] ν₀), iterated three times with
 //!    the front of step 3; while that leaves fewer than 2 bins, the half of
 //!    the column next to the piston; a sample with ν₁ < [`MIN_COMPRESSION`]
-//!    ν₀ shows no shock and is skipped;
+//!    ν₀ shows no shock and is skipped. Steps 1–4 run on merged bins when a
+//!    bin at ν₀ would hold fewer than [`MIN_PARTICLES_PER_BIN`] particles
+//!    (dilute gas in a narrow box: at ν₀ = 0.001 a 10-diameter box holds
+//!    0.4 particles per bin of 4R); the plateau temperature pools the
+//!    original bins;
 //! 3. front: the first position beyond the plateau where ν falls below the
 //!    half-way value (ν₀ + ν₁)/2, linearly interpolated between bins;
 //! 4. samples count only while the front is clear of both walls (at least
@@ -47,8 +51,16 @@ use super::profile::Slab;
 /// Bins the front must stay away from both walls [–].
 pub const CLEARANCE: usize = 5;
 
-/// Minimum compression ν₁/ν₀ for a sample to count as showing a shock [–].
-pub const MIN_COMPRESSION: f64 = 1.3;
+/// Minimum compression ν₁/ν₀ for a sample to count as showing a shock [–]
+/// (a strong shock at ν₀ = 0.4, E = 1e9 Pa compresses by 1.27).
+pub const MIN_COMPRESSION: f64 = 1.2;
+
+/// First front estimate: the first bin back below this × ν₀ [–].
+pub const FRONT_GUESS: f64 = 1.1;
+
+/// Fewest particles a bin at ν₀ should hold on average; thinner profiles
+/// are analysed on merged bins [–].
+pub const MIN_PARTICLES_PER_BIN: f64 = 10.0;
 
 /// Bins behind the front always left out of the plateau [–].
 pub const FRONT_ZONE_BINS: usize = 2;
@@ -148,19 +160,67 @@ fn plateau(start: usize, k: usize, zone: usize) -> (usize, usize) {
     }
 }
 
+/// Fine bins merged per coarse bin so that a bin at ν₀ holds
+/// [`MIN_PARTICLES_PER_BIN`] particles on average (at least 1) [–].
+fn merge_factor(profile: &[Slab], nu0: f64) -> usize {
+    // Particles per unit solid fraction are the same for every full bin
+    // (the last may be cut by the far wall).
+    let full = &profile[..profile.len().saturating_sub(1)];
+    let particles: usize = full.iter().map(|s| s.particles).sum();
+    let nu: f64 = full.iter().map(|s| s.volume_fraction).sum();
+    if particles == 0 || nu <= 0.0 {
+        return 1;
+    }
+    let at_nu0 = nu0 * particles as f64 / nu;
+    ((MIN_PARTICLES_PER_BIN / at_nu0).ceil() as usize).max(1)
+}
+
+/// `profile` with every `m` consecutive bins merged (a trailing remainder
+/// dropped): mean centre and ν, particle-weighted mean velocity and
+/// temperature, summed particles.
+fn coarsen(profile: &[Slab], m: usize) -> Vec<Slab> {
+    profile
+        .chunks_exact(m)
+        .map(|c| {
+            let n: usize = c.iter().map(|s| s.particles).sum();
+            let weight = |f: fn(&Slab) -> f64| {
+                if n == 0 {
+                    0.0
+                } else {
+                    c.iter().map(|s| s.particles as f64 * f(s)).sum::<f64>() / n as f64
+                }
+            };
+            Slab {
+                center: c.iter().map(|s| s.center).sum::<f64>() / m as f64,
+                volume_fraction: c.iter().map(|s| s.volume_fraction).sum::<f64>() / m as f64,
+                mean_velocity: weight(|s| s.mean_velocity),
+                temperature: weight(|s| s.temperature),
+                particles: n,
+            }
+        })
+        .collect()
+}
+
 /// Plateau and front of one sample (module docs, steps 1–4); None when the
-/// sample shows no clear front.
-fn analyse(profile: &[Slab], nu0: f64, piston_speed: f64) -> Option<Front> {
+/// sample shows no clear front. A profile thinner than
+/// [`MIN_PARTICLES_PER_BIN`] per bin ahead of the shock is analysed on
+/// merged bins; the plateau temperature always pools the original bins.
+fn analyse(fine: &[Slab], nu0: f64, piston_speed: f64) -> Option<Front> {
+    if fine.len() < 2 {
+        return None;
+    }
+    let m = merge_factor(fine, nu0);
+    let profile = coarsen(fine, m);
     // Bin 0 touches the piston: its density is cut by the wall layer.
     let start = 1;
     if profile.len() < start + 4 * CLEARANCE {
         return None;
     }
     let zone = front_zone(profile[1].center - profile[0].center, nu0);
-    let nu = smoothed(profile);
+    let nu = smoothed(&profile);
     // First estimate of the front: the first bin beyond the piston region
-    // back at the undisturbed density.
-    let mut k = (start + CLEARANCE..nu.len()).find(|&k| nu[k] < 1.15 * nu0)?;
+    // back near the undisturbed density.
+    let mut k = (start + CLEARANCE..nu.len()).find(|&k| nu[k] < FRONT_GUESS * nu0)?;
     let mut result = None;
     for _ in 0..3 {
         let (lo, hi) = plateau(start, k, zone);
@@ -172,11 +232,16 @@ fn analyse(profile: &[Slab], nu0: f64, piston_speed: f64) -> Option<Front> {
         if nu1 < MIN_COMPRESSION * nu0 {
             return None;
         }
-        let t1 = pooled_temperature(bins);
+        let t1 = pooled_temperature(&fine[lo * m..hi * m]);
         let half = 0.5 * (nu0 + nu1);
         k = (hi.max(start + 1)..nu.len()).find(|&k| nu[k] < half)?;
         let (za, zb) = (profile[k - 1].center, profile[k].center);
-        let z = za + (nu[k - 1] - half) / (nu[k - 1] - nu[k]) * (zb - za);
+        // nu[k − 1] ≥ half > nu[k] except when the search starts at k = hi.
+        let z = if nu[k - 1] > nu[k] {
+            za + ((nu[k - 1] - half) / (nu[k - 1] - nu[k])).clamp(0.0, 1.0) * (zb - za)
+        } else {
+            zb
+        };
         result = Some((
             k,
             Front {
@@ -351,7 +416,8 @@ mod tests {
 
     /// A synthetic sample: bins of 2 mm from the piston at `piston`,
     /// density ν₁ up to the front at `front`, ν₀ beyond; plateau bins hold
-    /// `n1` particles whose bin variance is the biased (n − 1)/n × T₁.
+    /// `n1` particles whose bin variance is the biased (n − 1)/n × T₁, bins
+    /// ahead 10 (keep n1/ν₁ = 10/ν₀ for a consistent profile).
     fn sample(piston: f64, front: f64, nu0: f64, nu1: f64, t1: f64, n1: usize) -> Vec<Slab> {
         let width = 2e-3;
         (0..80)
@@ -381,18 +447,56 @@ mod tests {
         let samples: Vec<(f64, Vec<Slab>)> = (1..=8)
             .map(|k| {
                 let t = 0.02 + 0.005 * k as f64;
-                (t, sample(u_w * t, us * t, nu0, 0.19, t1, 20))
+                (t, sample(u_w * t, us * t, nu0, 0.2, t1, 40))
             })
             .collect();
         let fit = fit_shock(&samples, nu0, u_w).expect("fitted");
         assert_eq!(fit.samples, 8);
-        assert!((fit.density_ratio - 3.8).abs() < 1e-12);
+        assert!((fit.density_ratio - 4.0).abs() < 1e-12);
         // The front is interpolated between bin centres at the half-way
         // level: a step sits within one bin of the truth in every sample, so
         // the slope is exact to one bin over the time span.
         assert!((fit.shock_speed_ratio - us / u_w).abs() < 2e-3 / 0.035 / u_w);
         // The pooled estimator removes the (n − 1)/n bias exactly.
         assert!((fit.temperature_ratio - 0.97).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_thin_profile_is_merged_and_still_fitted() {
+        // 2 particles per bin ahead (ν₀ = 0.01): merged by 5; front at
+        // U_s t = 1.4 u_w t, ρ₁/ρ₀ = 3.5.
+        let (nu0, u_w) = (0.01, 2.5);
+        let width = 2e-3;
+        let samples: Vec<(f64, Vec<Slab>)> = (1..=8)
+            .map(|k| {
+                let t = 0.1 + 0.02 * k as f64;
+                let (piston, front) = (u_w * t, 1.4 * u_w * t);
+                let p = (0..400)
+                    .map(|b| {
+                        let center = piston + (b as f64 + 0.5) * width;
+                        let behind = center < front;
+                        Slab {
+                            center,
+                            volume_fraction: if behind { 3.5 * nu0 } else { nu0 },
+                            mean_velocity: if behind { u_w } else { 0.0 },
+                            temperature: if behind { 2.0 * 6.0 / 7.0 } else { 0.0 },
+                            particles: if behind { 7 } else { 2 },
+                        }
+                    })
+                    .collect();
+                (t, p)
+            })
+            .collect();
+        assert_eq!(merge_factor(&samples[0].1, nu0), 5);
+        let fit = fit_shock(&samples, nu0, u_w).expect("fitted");
+        assert!((fit.density_ratio - 3.5).abs() < 1e-12);
+        assert!(
+            (fit.shock_speed_ratio - 1.4).abs() < 0.01,
+            "{}",
+            fit.shock_speed_ratio
+        );
+        // Pooled over the original bins of 7: (7 × 12/7) / 6 = 2.
+        assert!((fit.temperature_ratio - 3.0 * 2.0 / 6.25).abs() < 1e-12);
     }
 
     #[test]
