@@ -14,7 +14,7 @@
 //! at the end, one after the other):
 //! - Fig. 4: space-time map of ν (z/λ₀ against t u_w/λ₀) for ν₀ = 0.105,
 //!   E = 1e7 Pa, M_p0 ∈ {1.24, 3.71, 6.18}, run until the piston has crossed
-//!   70 % of the box (reflections between piston and wall);
+//!   75 % of the box (reflections between piston and wall), 120 samples;
 //! - Figs. 5–6: ρ₁/ρ₀ and U_s/u_w against M_p0 ∈ {1.24, 2.5, 3.71, 6.18, ∞}
 //!   for ν₀ ∈ {0.0065, 0.0486, 0.105, 0.291}, E = 1e7 Pa, with the ideal-gas
 //!   Rankine–Hugoniot lines (`theory::shock::ideal_gas_piston_shock`);
@@ -77,6 +77,11 @@ const PAPER_N: usize = 90_000;
 const WALL_MARGIN: f64 = 0.012;
 /// Profile samples per run [–].
 const SAMPLES: usize = 40;
+/// Profile samples of a Fig. 4 run [–] (its map needs the time resolution).
+const MAP_SAMPLES: usize = 120;
+/// A Fig. 4 run ends when the piston has crossed this fraction of L_z [–]
+/// (then ν averages 0.42 at ν₀ = 0.105).
+const MAP_TRAVEL: f64 = 0.75;
 /// Mach numbers of Fig. 4 and Figs. 5–6 (the paper's three, plus 2.5).
 const MACHS: [f64; 4] = [1.24, 2.5, 3.71, 6.18];
 /// Where M_p0 = ∞ is drawn on the Mach axis [–].
@@ -344,7 +349,8 @@ fn engine_for(
     })
 }
 
-/// Runs one point from `system` to `end` [s] with `SAMPLES` profile samples.
+/// Runs one point from `system` to `end` [s] with [`SAMPLES`] profile
+/// samples ([`MAP_SAMPLES`] for Fig. 4).
 fn run(
     job: Job,
     scene: &Scene,
@@ -358,10 +364,15 @@ fn run(
     let clock = Instant::now();
     let mut engine = engine_for(scene, derived, system, job.mode)?;
     let energy0 = engine.system().kinetic_energy() + engine.elastic();
-    let every = end / SAMPLES as f64;
-    let mut profiles = Vec::with_capacity(SAMPLES + 1);
+    let samples = if job.study == Study::Fig4 {
+        MAP_SAMPLES
+    } else {
+        SAMPLES
+    };
+    let every = end / samples as f64;
+    let mut profiles = Vec::with_capacity(samples + 1);
     let mut work = vec![(0.0, 0.0)];
-    for k in 1..=SAMPLES {
+    for k in 1..=samples {
         let t = every * k as f64;
         engine.advance(t)?;
         let s = engine.system();
@@ -482,7 +493,7 @@ fn run_job(job: Job, seed: u64) -> softgran::Result<Outcome> {
 fn end_time(job: &Job, derived: &Derived) -> f64 {
     let lz = derived.box_lengths[2];
     if job.study == Study::Fig4 {
-        return 0.7 * lz / PISTON_SPEED;
+        return MAP_TRAVEL * lz / PISTON_SPEED;
     }
     let pi = derived.piston_parameter.unwrap_or(1e-3);
     let us = expected_speed_ratio(job, pi) * PISTON_SPEED;
@@ -702,10 +713,14 @@ fn one_scene(path: &Path) -> softgran::Result<()> {
 
 /// Re-fits a `softgran run` output directory (manifest.json + profiles.csv).
 fn refit(dir: &Path) -> softgran::Result<()> {
+    // The directory is the user's input: a missing file is an input error.
     let io = |path: PathBuf| {
-        move |e: std::io::Error| softgran::Error::Io {
-            path: path.clone(),
-            source: e,
+        move |e: std::io::Error| {
+            softgran::Error::from(softgran::InputError::new(
+                path.display().to_string(),
+                "<file>",
+                format!("cannot read: {e}"),
+            ))
         }
     };
     let manifest_path = dir.join("manifest.json");
@@ -1068,7 +1083,7 @@ fn write_all(out: &Path, all: &[Outcome]) -> softgran::Result<()> {
             "p_piston / p1 [-]",
         );
         let mut front = Chart::new(
-            "Front-frame profiles, E = 1e7 Pa, T0 = 0 (solid: nu/nu0 normalised, dashed: 3T/uw^2)",
+            "Front-frame profiles, E = 1e7 Pa, T0 = 0 (dashed: 3T/uw^2)",
             "distance ahead of the front [diameters]",
             "(rho - rho0)/(rho1 - rho0), 3T/uw^2 [-]",
         )
@@ -1089,7 +1104,9 @@ fn write_all(out: &Path, all: &[Outcome]) -> softgran::Result<()> {
                 )
                 .with_color(i),
             );
-            if let Some(f) = &o.fit {
+            // Fronts of ν₀ < 0.03 are tens of diameters thick (the table
+            // gives their widths); this frame shows the dense ones.
+            if let (Some(f), true) = (&o.fit, o.job.nu0 >= 0.03) {
                 let rr = f.density_ratio;
                 let keep: Vec<&FrontBin> = o
                     .front
@@ -1224,7 +1241,7 @@ fn strong_figures(out: &Path, all: &[Outcome]) -> softgran::Result<()> {
     for (file, title, ylabel, pick, range) in [
         (
             "fig7_density_strong.png",
-            "Fig. 7: rho1/rho0, strong shock (T0 = 0); lines: theory, dashed where Eq. 13 is off > 1 %",
+            "Fig. 7: rho1/rho0, strong shock (T0 = 0); dashed: Eq. 13 off > 1 %",
             "rho1/rho0 [-]",
             0usize,
             (1.0, 4.5),
@@ -1355,7 +1372,9 @@ fn heat_map(path: &Path, title: &str, o: &Outcome) -> softgran::Result<()> {
         let dt = o.profiles.first().map(|p| p.0).unwrap_or(1.0) * PISTON_SPEED / lam;
         let cells = o.profiles.iter().flat_map(|(t, p)| {
             let y = t * PISTON_SPEED / lam;
-            p.iter().map(move |s| {
+            // The last bin is cut by the far wall (a noisy sliver): left out.
+            let full = &p[..p.len().saturating_sub(1)];
+            full.iter().map(move |s| {
                 let w = if p.len() > 1 {
                     (p[1].center - p[0].center) / lam
                 } else {
@@ -1364,7 +1383,8 @@ fn heat_map(path: &Path, title: &str, o: &Outcome) -> softgran::Result<()> {
                 let x = s.center / lam;
                 let c = colour(s.volume_fraction / nu_max);
                 Rectangle::new(
-                    [(x - 0.5 * w, y - 0.5 * dt), (x + 0.5 * w, y + 0.5 * dt)],
+                    // Rows overlap by 2 % so that pixel rounding leaves no gaps.
+                    [(x - 0.5 * w, y - 0.51 * dt), (x + 0.5 * w, y + 0.51 * dt)],
                     c.filled(),
                 )
             })
