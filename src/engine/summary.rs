@@ -99,6 +99,8 @@ pub struct ShockSummary {
     pub shock_speed_ratio_stderr: f64,
     /// 3 T₁/u_w² [–].
     pub shock_temperature_ratio: f64,
+    /// Its standard error [–].
+    pub shock_temperature_ratio_stderr: f64,
     /// ν₁ [–].
     pub post_shock_volume_fraction: f64,
     /// Mean force per area on the piston over the fit window [Pa].
@@ -125,6 +127,7 @@ impl ShockSummary {
             shock_speed_ratio: fit.shock_speed_ratio,
             shock_speed_ratio_stderr: fit.shock_speed_ratio_stderr,
             shock_temperature_ratio: fit.temperature_ratio,
+            shock_temperature_ratio_stderr: fit.temperature_ratio_stderr,
             post_shock_volume_fraction: fit.post_shock_volume_fraction,
             piston_pressure: profiles.piston_pressure(fit.fit_window[0], fit.fit_window[1]),
             shock_fit_window: fit.fit_window,
