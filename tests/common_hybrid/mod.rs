@@ -110,3 +110,27 @@ pub fn convergence_order(points: &[(f64, f64)], floor: f64) -> Option<f64> {
     let sxx: f64 = used.iter().map(|p| (p.0 - mx).powi(2)).sum();
     Some(-sxy / sxx)
 }
+
+/// A hard-mode engine.
+pub fn hard(system: System) -> EventEngine {
+    EventEngine::new(system, ContactModel::Hard).expect("engine")
+}
+
+/// A scene from TOML text: its derived constants and its seeded initial
+/// state (not melted).
+pub fn scene_state(text: &str) -> (softgran::derived::Derived, System) {
+    let scene = softgran::scene::Scene::from_toml_str(text, "test.toml", &[]).expect("scene");
+    let derived = softgran::derived::Derived::new(&scene);
+    let state = softgran::init::initial_state(&scene, &derived, "test.toml").expect("state");
+    (derived, state)
+}
+
+/// Kinetic energy of the velocities in the frame moving at `frame` [J].
+pub fn frame_kinetic_energy(system: &System, frame: Vec3) -> f64 {
+    0.5 * system.constants.mass
+        * system
+            .velocities
+            .iter()
+            .map(|v| (v - frame).norm_squared())
+            .sum::<f64>()
+}
