@@ -12,17 +12,21 @@
 //! * `scaling/N=…/{hard,hybrid,dem}`: ν = 0.3, T* = 1e-6, N = 1e3 … 1e6:
 //!   cost per event (hard, hybrid) and per particle-step (DEM), and the
 //!   heap bytes per particle the engine holds at its peak (a counting
-//!   global allocator: peak live bytes while the engine is built and run,
-//!   minus the live bytes before), with the process's peak RSS (`VmHWM`).
+//!   global allocator: peak live bytes while the engine is built, warmed
+//!   up and run for three untimed iterations, minus the live bytes before;
+//!   criterion's own analysis comes later), with the process's peak RSS
+//!   (`VmHWM`).
 //! * part 5, "model only what a scene needs": `walls/…` the same scene
 //!   periodic and with walls on z (cost per event and the wall events per
 //!   pair touch); `profiles/…` a whole hybrid `run_event` with and without
 //!   slab profiles (`output.profile_axis`); and the hybrid's event counters
 //!   of the sweep (sub-steps per contact, share of sub-step events).
 //!
-//! Seeded, flat sampling, 10 samples. Criterion reports wall-clock rates;
-//! the summary printed at the end uses on-CPU time
-//! (`/proc/thread-self/schedstat`), since the machine is shared. Speed is
+//! Every case starts with an untimed warm-up of 3 t_c at the mean impact
+//! speed (no contact is open at t = 0). Seeded, flat sampling, 10 samples.
+//! Criterion reports wall-clock times; the summary printed at the end uses
+//! on-CPU time of all the process's threads
+//! (`/proc/self/task/*/schedstat`), since the machine is shared. Speed is
 //! never asserted. Run:
 //! `CARGO_TARGET_DIR=/work/target-hard cargo bench --bench modes`
 //! (`-- sweep`, `-- scaling`, `-- walls`, `-- profiles` for one part;
@@ -93,12 +97,18 @@ fn peak_rss_mib() -> f64 {
         .map_or(f64::NAN, |kib| kib / 1024.0)
 }
 
-/// Nanoseconds this thread has spent on a CPU.
+/// Nanoseconds every live thread of this process has spent on a CPU
+/// (`/proc/self/task/*/schedstat`): DEM runs its force loop on a rayon
+/// pool thread, so the calling thread's own time would miss it.
 fn on_cpu_ns() -> u64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .unwrap_or(0)
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0;
+    };
+    tasks
+        .flatten()
+        .filter_map(|t| std::fs::read_to_string(t.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .sum()
 }
 
 /// Target length of one timed iteration [s].
@@ -197,8 +207,12 @@ fn time_mode(
                 Mode::Hard => ContactModel::Hard,
                 _ => ContactModel::Hybrid { substeps: 50 },
             };
-            let mut engine: EventEngine =
-                EventEngine::new(system.clone(), model).expect("engine");
+            let mut engine: EventEngine = EventEngine::new(system.clone(), model).expect("engine");
+            // Untimed warm-up of 3 t_c(v̄): a run starts with no contact
+            // open, and open clusters reach their steady number after ~t_c.
+            let warm = 3.0 * derived.contact_time;
+            engine.run_until(engine.time() + warm).expect("warm-up");
+            drop(engine.take_records());
             // Calibration (untimed): chunks of doubling length until one
             // takes a third of an iteration, then size the iteration.
             let mut chunk = 0.002;
@@ -212,6 +226,13 @@ fn time_mode(
                 }
                 chunk *= 2.0;
             };
+            // Three more iterations untimed, so that the memory peak is read
+            // before criterion's own analysis allocates.
+            engine
+                .run_until(engine.time() + 3.0 * span * t_f)
+                .expect("run");
+            drop(engine.take_records());
+            tally.bytes_per_particle = memory_peak(window) as f64 / n;
             let mut g = group(c, group_name);
             g.bench_function(mode.name(), |b| {
                 b.iter_custom(|iters| {
@@ -231,9 +252,8 @@ fn time_mode(
                     tally.pair_touches += s1.pair_touches - s0.pair_touches;
                     tally.substeps += s1.substeps - s0.substeps;
                     tally.quiet_steps += s1.quiet_steps - s0.quiet_steps;
-                    tally.wall_events += s1.wall_touches + s1.piston_touches
-                        - s0.wall_touches
-                        - s0.piston_touches;
+                    tally.wall_events +=
+                        s1.wall_touches + s1.piston_touches - s0.wall_touches - s0.piston_touches;
                     elapsed
                 })
             });
@@ -245,10 +265,16 @@ fn time_mode(
                 ..DemConfig::new(derived.dem_dt, system.constants.radius)
             };
             let mut dem = Dem::new(system.clone(), config).expect("dem");
+            // Untimed warm-up of 3 t_c(v̄) (the contacts' steady state; lists
+            // rebuilt a few times), then calibration.
+            let warm = (3.0 * derived.contact_time / dem.dt()).ceil() as u64;
+            dem.run_steps(warm.clamp(10, 1000)).expect("warm-up");
             let cpu = on_cpu_ns();
-            dem.run_steps(2).expect("steps");
-            let per_step = ((on_cpu_ns() - cpu) as f64 * 1e-9 / 2.0).max(1e-9);
+            dem.run_steps(5).expect("steps");
+            let per_step = ((on_cpu_ns() - cpu) as f64 * 1e-9 / 5.0).max(1e-9);
             let steps = ((ITERATION / per_step).round() as u64).max(1);
+            dem.run_steps(3 * steps).expect("steps");
+            tally.bytes_per_particle = memory_peak(window) as f64 / n;
             let mut g = group(c, group_name);
             g.bench_function(mode.name(), |b| {
                 b.iter_custom(|iters| {
@@ -271,7 +297,6 @@ fn time_mode(
             g.finish();
         }
     }
-    tally.bytes_per_particle = memory_peak(window) as f64 / n;
     tally
 }
 
@@ -419,7 +444,10 @@ fn main() {
     let mut c = Criterion::default().configure_from_args();
     let mut sections: Vec<(&str, Vec<String>)> = Vec::new();
     for (title, part) in [
-        ("Sweep (N = 2000)", sweep as fn(&mut Criterion, &mut Vec<String>)),
+        (
+            "Sweep (N = 2000)",
+            sweep as fn(&mut Criterion, &mut Vec<String>),
+        ),
         ("Scaling (ν = 0.3, T* = 1e-6)", scaling),
         ("Walls (N = 4000, ν = 0.1, T* = 1e-6)", walls),
         ("Profiles", profiles),
