@@ -207,8 +207,8 @@ fn grazing_contacts_with_vanishing_normal_speed() {
 ///   |e − 1| < 5e-6 (e = (v − u_w)/u_w), after exactly t_c,wall(u_w) to
 ///   3e-4; the momentum the piston gives balances m Δv to round-off;
 /// * a sphere at u_w on a sphere at rest: the velocities are exchanged
-///   (|e − 1| < 5e-6, the struck one keeps < 5e-6 u_w... of the other's),
-///   duration t_c,pair(u_w) to 3e-4, momentum to round-off;
+///   (|e − 1| < 5e-6, and the striker keeps less than 5e-6 u_w), duration
+///   t_c,pair(u_w) to 3e-4, momentum to round-off;
 /// * the piston into a column of three spheres at rest (1.1 R gaps): in the
 ///   piston frame every collision is elastic, so Σ (v − u_w)² is conserved
 ///   within a bound that shrinks with n_sub (< 1e-4 at 50, 4× smaller at
@@ -358,13 +358,22 @@ fn head_on_impacts_at_piston_speed_into_particles_at_rest() {
 /// Three and five bodies touching at one instant: a sphere at rest hit at
 /// the same instant by two (collinear, ±x) or four (±x, ±y) spheres at
 /// SPEED. By symmetry the middle one feels no net force, so each outer
-/// sphere bounces off an immovable sphere: it returns with −v (|e − 1| <
-/// 5e-6: the same dimensionless contact, with more sub-steps per contact
-/// because t_c on a fixed sphere is 2^{2/5} t_c,pair), after 2^{2/5}
-/// t_c,pair(v) to 3e-4; the middle one stays at rest to 5e-6 v. All
-/// contacts open at the same instant (to 1e-12), the cluster has every
-/// sphere, momentum holds to round-off and the energy error shrinks with
-/// n_sub (≥ 4× from 50 to 200).
+/// sphere bounces off an immovable sphere: it returns with −v after
+/// 2^{2/5} t_c,pair(v) (to 3e-4 at n = 50), and the middle one stays at
+/// rest (to 5e-6 v). All contacts open at the same instant (to 1e-12), the
+/// cluster has every sphere, momentum holds to round-off and the energy
+/// error shrinks with n_sub (≥ 4× from 50 to 200).
+///
+/// Restitution: the outer sphere's contact is the binary one (with more
+/// sub-steps per contact, t_c on a fixed sphere being 2^{2/5} t_c,pair),
+/// so |e − 1| < 5e-6 at n = 50 — met by three bodies (3.7e-6). With four
+/// contacts on the middle sphere the stability guard (dt ≤ 4.03/(n ω_max),
+/// ω_max² = Σ 2K/m over the middle's contacts, `notes/hybrid.md`) binds
+/// near the peak and varies the step inside the contact; the variable step
+/// costs the symplectic error cancellation and |e − 1| is 1.15e-5 at
+/// n = 50 (the ignored `five_body_star_restitution_at_the_binary_bound`
+/// keeps the binary bound as the target). Here five bodies must reach the
+/// binary n = 50 bound by n = 200 (measured 5.7e-7).
 #[test]
 fn three_or_more_bodies_touching_at_once() {
     let r = radius();
@@ -423,19 +432,62 @@ fn three_or_more_bodies_touching_at_once() {
             }
             assert!(momentum < 1e-15, "momentum {momentum:.2e}");
             assert!(s.min_pair_distance_ratio() > 1.0 - OVERLAP_TOLERANCE);
-            if n == 50 && bodies == 3 {
-                assert!(worst_e < RESTITUTION_50, "|e − 1| {worst_e:.3e}");
+            if n == 50 {
                 assert!(
                     worst_duration < DURATION_50,
                     "duration {worst_duration:.3e}"
                 );
                 assert!(s.velocities[0].norm() < RESTITUTION_50 * SPEED);
             }
+            if (n == 50 && bodies == 3) || n == 200 {
+                assert!(worst_e < RESTITUTION_50, "|e − 1| {worst_e:.3e}");
+            }
             energies.push(energy);
         }
         assert!(
             energies[1].abs() < 0.25 * energies[0].abs() || energies[1].abs() < 1e-12,
             "{bodies} bodies: energy {energies:?}"
+        );
+    }
+}
+
+/// BUG (accuracy limitation): the symmetric five-body star of
+/// `three_or_more_bodies_touching_at_once` misses the binary per-contact
+/// bound at n_sub = 50: each outer sphere sees an immovable sphere, the
+/// binary problem, for which |e − 1| = 3.4e-6 (< 5e-6); measured 1.15e-5,
+/// because the stability guard varies the sub-step inside the contact (the
+/// fix proposed in `notes/hybrid.md`: a per-contact dt fixed from the
+/// predicted peak stiffness). Run: `cargo test --release --test hard_cases
+/// -- --ignored five_body_star`.
+#[test]
+#[ignore = "BUG: variable guard step, |e - 1| = 1.15e-5 > 5e-6 at n_sub = 50 (src/engine/cluster.rs)"]
+fn five_body_star_restitution_at_the_binary_bound() {
+    let r = radius();
+    let gap = 0.2 * r;
+    let c = Vec3::repeat(20.0 * r);
+    let directions = [Vec3::x(), -Vec3::x(), Vec3::y(), -Vec3::y()];
+    let mut positions = vec![c];
+    let mut velocities = vec![Vec3::zeros()];
+    for u in &directions {
+        positions.push(c + u * (2.0 * r + gap));
+        velocities.push(-u * SPEED);
+    }
+    let tc = duration_on_fixed_sphere(SPEED);
+    let mut engine = hybrid(system(periodic(40.0 * r), positions, velocities), 50);
+    assert!(run_until_quiet(
+        &mut engine,
+        gap / SPEED + 2.0 * tc,
+        tc,
+        gap / SPEED + 20.0 * tc
+    ));
+    let s = engine.snapshot();
+    for (k, u) in directions.iter().enumerate() {
+        let e = s.velocities[k + 1].dot(u) / SPEED;
+        assert!(
+            (e - 1.0).abs() < RESTITUTION_50,
+            "sphere {}: e − 1 = {:.3e}",
+            k + 1,
+            e - 1.0
         );
     }
 }
@@ -1070,16 +1122,18 @@ fn non_finite_state_is_caught_at_the_chokepoint_with_particle_and_time() {
 }
 
 /// BUG: an impact too fast for the Hertz law (δ_m > 2R: the centres would
-/// pass through each other) silently turns both particles' state into NaN
-/// inside `run_until` (head-on pair at 100 m/s, default material, n_sub = 2,
-/// δ_m/2R = 1.37: particle 0 and 1 are NaN at t = 1.2227e-4 s, found only
-/// by a later `check_finite`). The contact normal d/|d| is undefined once
-/// |d| → 0. Expected: `run_until` returns an error naming the pair, the
-/// overlap and the time (as the touch chokepoint does), or the state stays
-/// finite. Run: `cargo test --release --test hard_cases -- --ignored
+/// pass through each other) is not reported. Head-on pair at 100 m/s,
+/// default material, δ_m/2R = 1.37: at n_sub = 2 both particles' states
+/// become NaN inside `run_until` (particle 0 first, at t = 1.2227e-4 s),
+/// found only by a later `check_finite`; at n_sub = 50 the run stays finite
+/// but the spheres pass through each other (deepest overlap 0.999 · 2R,
+/// then the normal d/|d| flips and pushes them apart on the wrong sides).
+/// The contact normal is undefined once |d| → 0. Expected: `run_until`
+/// returns an error naming the pair, the overlap and the time (as the touch
+/// chokepoint does) once an overlap reaches 2R. Run: `cargo test --release --test hard_cases -- --ignored
 /// overlap_beyond_a_diameter`.
 #[test]
-#[ignore = "BUG: NaN produced when an overlap exceeds 2R (engine change needed, src/engine/cluster.rs)"]
+#[ignore = "BUG: an overlap reaching 2R gives NaN (n_sub = 2) or spheres passing through each other (n_sub = 50), unreported (src/engine/cluster.rs)"]
 fn overlap_beyond_a_diameter_is_reported_not_nan() {
     let c = constants();
     let speed = 100.0;
@@ -1095,12 +1149,38 @@ fn overlap_beyond_a_diameter_is_reported_not_nan() {
         v0,
     );
     assert!(c.pair.peak_overlap(speed) > 2.0 * c.radius);
-    let mut engine = hybrid(pair, 2);
     let tc = c.pair.duration(speed);
-    if engine.run_until(gap / speed + 3.0 * tc).is_ok() {
+    let mut failures = Vec::new();
+    for substeps in [2u32, 50] {
+        let mut engine = hybrid(pair.clone(), substeps);
+        let run = engine.run_until(gap / speed + 3.0 * tc);
         let finite = engine.check_finite();
-        assert!(finite.is_ok(), "run_until succeeded but left {finite:?}");
+        let s = engine.snapshot();
+        let peak = engine
+            .take_records()
+            .iter()
+            .map(|r| r.peak_overlap)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "n_sub = {substeps}: run {run:?}, finite {finite:?}, deepest overlap / 2R {:.3}, x1 − x0 = {:.3e} m",
+            peak / (2.0 * c.radius),
+            s.positions[1].x - s.positions[0].x
+        );
+        // Either a reported error, or a finite state in which the spheres
+        // did not pass through each other (sphere 1 started at +x of 0).
+        let crossed = s
+            .boundaries
+            .minimum_image(s.positions[1] - s.positions[0])
+            .x
+            < 0.0;
+        if run.is_ok() && (finite.is_err() || crossed) {
+            failures.push(substeps);
+        }
     }
+    assert!(
+        failures.is_empty(),
+        "run_until succeeded with NaN or spheres passed through each other at n_sub = {failures:?}"
+    );
 }
 
 // --------------------------------------------------------------- long run
