@@ -21,8 +21,12 @@
 //! Bad scene input, the last case of §7, is `tests/bad_input.rs` (a corpus
 //! of bad files, each with its message; nothing written).
 //!
-//! The long run is `#[ignore]`d:
-//! `cargo test --release --test hard_cases -- --ignored --nocapture`.
+//! Ignored (run with `cargo test --release --test hard_cases -- --ignored
+//! --nocapture NAME`): the long run `long_run_without_time_round_off_trouble`
+//! (1e7 events, ~80 s; `SOFTGRAN_LONG_EVENTS=100000000` for DESIGN's 1e8),
+//! and two BUG reproducers that fail today, each documented where it
+//! stands: `five_body_star_restitution_at_the_binary_bound` and
+//! `overlap_beyond_a_diameter_is_reported_not_nan`.
 
 mod common_hybrid;
 
@@ -1213,6 +1217,12 @@ fn long_run_without_time_round_off_trouble() {
     let v_rms = (3.0 * temperature).sqrt();
     let sigma = 2.0 * start.constants.radius;
     let number_density = n as f64 / start.boundaries.volume(0.0);
+    // DESIGN.md §7 asks for 1e8 events; the default 1e7 keeps the run near
+    // a minute. `SOFTGRAN_LONG_EVENTS=100000000` runs the full length.
+    let events_wanted: u64 = std::env::var("SOFTGRAN_LONG_EVENTS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000_000);
     let mut engine = hard(start.clone());
     let clock = std::time::Instant::now();
     // Equilibrate 10 collisions per particle, then measure.
@@ -1222,7 +1232,7 @@ fn long_run_without_time_round_off_trouble() {
         engine.virial(),
         engine.statistics().pair_touches,
     );
-    while engine.statistics().events() < 10_000_000 {
+    while engine.statistics().events() < events_wanted {
         engine.run_pair_touches(10 * n as u64).expect("run");
         drop(engine.take_records());
     }
@@ -1250,7 +1260,7 @@ fn long_run_without_time_round_off_trouble() {
         stats.rejected,
         stats.longest_same_time_run
     );
-    assert!(stats.events() >= 10_000_000);
+    assert!(stats.events() >= events_wanted);
     assert!(
         stats.rebases + 1 >= expected_rebases,
         "rebases {}",
