@@ -23,7 +23,8 @@
 //!
 //! Ignored (run with `cargo test --release --test hard_cases -- --ignored
 //! --nocapture NAME`): the long run `long_run_without_time_round_off_trouble`
-//! (1e7 events, ~80 s; `SOFTGRAN_LONG_EVENTS=100000000` for DESIGN's 1e8),
+//! (1e7 events, 20–80 s with the machine's load;
+//! `SOFTGRAN_LONG_EVENTS=100000000` for DESIGN's 1e8: 216 s, passed),
 //! and two BUG reproducers that fail today, each documented where it
 //! stands: `five_body_star_restitution_at_the_binary_bound` and
 //! `overlap_beyond_a_diameter_is_reported_not_nan`.
@@ -1189,7 +1190,9 @@ fn overlap_beyond_a_diameter_is_reported_not_nan() {
 
 // --------------------------------------------------------------- long run
 
-/// A long hard-mode run, 1e7+ events (`#[ignore]`d, about 80 s in release):
+/// A long hard-mode run, 1e7+ events (`#[ignore]`d, 20–80 s in release;
+/// with `SOFTGRAN_LONG_EVENTS=100000000`, 1e8 events in 216 s: 390
+/// re-basings, rate / exact = 1.00002, energy −3e-15, momentum 3e-13):
 /// N = 4000, ν = 0.3, periodic. The clock is re-based every 64 N events
 /// (`event::calendar` explains why nothing is lost), so time round-off
 /// must not grow with the run. Asserted at the end:
@@ -1203,7 +1206,7 @@ fn overlap_beyond_a_diameter_is_reported_not_nan() {
 /// * no pair closer than 2R (1 − 1e-9), no rejected event, no more than a
 ///   few events at one instant.
 #[test]
-#[ignore = "slow: 1e7 events (about 80 s in release)"]
+#[ignore = "slow: 1e7 events (20-80 s in release)"]
 fn long_run_without_time_round_off_trouble() {
     let n = 4000usize;
     let nu = 0.3;
