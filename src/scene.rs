@@ -14,6 +14,11 @@ use crate::error::InputError;
 use crate::material::Material;
 
 /// The scene format version this build reads.
+/// Fewest hybrid sub-steps per contact a scene may ask for [–]: below it
+/// the restitution error of a binary contact exceeds 1 %
+/// (`tests/hard_cases.rs`: e = 2.13 at 2, 1.058 at 3, 1.0105 at 5).
+pub const MIN_SUBSTEPS: u32 = 5;
+
 pub const SCENE_VERSION: u32 = 1;
 
 /// Random sequential placement jams near ν = 0.38 in 3-D and becomes
@@ -207,7 +212,8 @@ impl Mode {
 pub struct Engine {
     /// Mode. Default `"hybrid"`.
     pub mode: Mode,
-    /// Hybrid: per-contact sub-step dt = t_c(v_n) / substeps [–]. Default 50.
+    /// Hybrid: per-contact sub-step dt = t_c(v_n) / substeps [–], at least
+    /// [`MIN_SUBSTEPS`]. Default 50.
     pub substeps: u32,
     /// DEM: dt = t_c(v_ref) / dem_steps_per_contact [–]. Default 50.
     pub dem_steps_per_contact: u32,
@@ -582,10 +588,14 @@ impl Scene {
         }
 
         let e = &self.engine;
-        if e.substeps < 2 {
+        if e.substeps < MIN_SUBSTEPS {
             return err(
                 "engine.substeps",
-                format!("must be at least 2, got {}", e.substeps),
+                format!(
+                    "must be at least {MIN_SUBSTEPS}, got {} (a contact resolved in fewer \
+                     sub-steps is not elastic: e = 2.13 at 2, 1.058 at 3, 1.0105 at 5)",
+                    e.substeps
+                ),
             );
         }
         if e.dem_steps_per_contact < 2 {
