@@ -46,3 +46,129 @@ fn quiet_pairs_change_nothing_but_the_cost() {
         );
     }
 }
+
+/// Everything a run exposes, for comparing two runs.
+struct Outcome {
+    bits: Vec<u64>,
+    records: Vec<softgran::engine::ContactRecord>,
+    virial: f64,
+    wall_impulse: [f64; 6],
+    pair_touches: u64,
+    substeps: u64,
+}
+
+/// A run in many short pieces (each end is a point where integrated-ahead
+/// quiet sub-steps must be committed exactly), with re-basings, a
+/// temperature rescale and a stretch of `run_pair_touches` (re-basing
+/// checked after every event) on the way.
+fn run_in_pieces(text: &str, quiet: bool, plans: bool, substeps: u32) -> Outcome {
+    let scene = Scene::from_toml_str(text, "quiet.toml", &[]).unwrap();
+    let d = Derived::new(&scene);
+    let system = softgran::init::initial_state(&scene, &d, "quiet.toml").unwrap();
+    let mut engine: EventEngine =
+        EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
+    engine.set_quiet_pairs(quiet);
+    engine.set_quiet_plans(plans);
+    let t_f = d.mean_free_time;
+    let mut records = Vec::new();
+    for k in 1..=60 {
+        engine.run_until(0.1 * k as f64 * t_f).unwrap();
+        records.extend(engine.take_records());
+        if k == 30 {
+            let t = engine.snapshot().temperature();
+            engine.rescale_temperature(1.01 * t).unwrap();
+        }
+    }
+    engine.run_pair_touches(engine.len() as u64 * 3).unwrap();
+    records.extend(engine.take_records());
+    let t = engine.time();
+    for k in 1..=20 {
+        engine.run_until(t + 0.2 * k as f64 * t_f).unwrap();
+        records.extend(engine.take_records());
+    }
+    let s = engine.snapshot();
+    assert!(engine.statistics().rebases > 0, "{:?}", engine.statistics());
+    Outcome {
+        bits: s
+            .positions
+            .iter()
+            .chain(&s.velocities)
+            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .collect(),
+        records,
+        virial: engine.virial(),
+        wall_impulse: engine.wall_impulse(),
+        pair_touches: engine.statistics().pair_touches,
+        substeps: engine.statistics().substeps,
+    }
+}
+
+/// The two runs agree bit for bit on the trajectory, every contact record
+/// and the counts; the virial and wall impulses to round-off.
+fn assert_same(a: &Outcome, b: &Outcome, what: &str) {
+    assert!(a.records.len() > 500, "{what}: {}", a.records.len());
+    assert_eq!(a.pair_touches, b.pair_touches, "{what}");
+    assert_eq!(a.substeps, b.substeps, "{what}");
+    assert_eq!(a.records.len(), b.records.len(), "{what}");
+    if let Some(k) = (0..a.records.len()).find(|&k| a.records[k] != b.records[k]) {
+        panic!(
+            "{what}: record {k} of {} differs: {:?} vs {:?}",
+            a.records.len(),
+            a.records[k],
+            b.records[k]
+        );
+    }
+    assert!(a.bits == b.bits, "{what}: trajectories differ");
+    let scale = a.virial.abs().max(b.virial.abs());
+    assert!(
+        (a.virial - b.virial).abs() <= 1e-12 * scale,
+        "{what}: virial {} vs {}",
+        a.virial,
+        b.virial
+    );
+    let scale = a.wall_impulse.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    for w in 0..6 {
+        assert!(
+            (a.wall_impulse[w] - b.wall_impulse[w]).abs() <= 1e-12 * scale,
+            "{what}: wall {w}: {:?} vs {:?}",
+            a.wall_impulse,
+            b.wall_impulse
+        );
+    }
+}
+
+/// Quiet sub-steps are integrated ahead without calendar events
+/// (`engine::cluster::QuietPlan`) and committed whenever anything needs the
+/// members' state. Against the same quiet clusters stepped event by event,
+/// and (periodic boxes) against no quiet clusters at all, the trajectory,
+/// every contact record and the sub-step count are the same bit for bit.
+/// Only the order in which the quiet pairs' virial and wall impulses enter
+/// the engine's sums differs, so those agree to round-off.
+///
+/// With walls, quiet clusters stepped event by event already differ from
+/// no quiet clusters (a separate question, `notes/hybrid.md`), so there the
+/// comparison is with the event-by-event quiet run only.
+#[test]
+fn quiet_sub_steps_integrated_ahead_change_nothing() {
+    let periodic = |nu: f64, t_star: f64| {
+        format!(
+            "version = 1\n[box]\nn_particles = 400\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = 7"
+        )
+    };
+    let walled = "version = 1\n[box]\nn_particles = 400\nvolume_fraction = 0.15\nboundary = [\"walls\", \"periodic\", \"walls\"]\n[initial]\ntemperature_star = 1e-7\nseed = 9".to_string();
+    let piston = "version = 1\n[material]\nradius = 0.5e-3\ndensity = 2500.0\nyoungs_modulus = 1.0e9\npoisson_ratio = 0.3\n[box]\nn_particles = 300\nlengths = [0.006, 0.006, 0.060]\nboundary = [\"periodic\", \"periodic\", \"walls\"]\n[piston]\naxis = \"z\"\nspeed = 0.02\n[initial]\ntemperature_star = 1e-6\nseed = 3".to_string();
+    for (text, substeps, periodic) in [
+        (periodic(0.1, 1e-8), 50, true),
+        (periodic(0.3, 1e-5), 30, true),
+        (walled, 40, false),
+        (piston, 30, false),
+    ] {
+        let ahead = run_in_pieces(&text, true, true, substeps);
+        let stepped = run_in_pieces(&text, true, false, substeps);
+        assert_same(&ahead, &stepped, &text);
+        if periodic {
+            let plain = run_in_pieces(&text, false, false, substeps);
+            assert_same(&ahead, &plain, &text);
+        }
+    }
+}

@@ -61,6 +61,52 @@ pub(crate) struct Scratch {
     omega2: Vec<f64>,
 }
 
+/// State of a quiet simple cluster at one of its kicks: everything one of
+/// its sub-steps reads and writes (members in the cluster's order).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct QuietState {
+    pos: [Vec3; 2],
+    vel: [Vec3; 2],
+    time: [f64; 2],
+    last_kick: f64,
+    kick_force: Vec3,
+    kick_virial: f64,
+    planned_end: f64,
+    peak_overlap: f64,
+    next_step: f64,
+    /// Pair virial the sub-steps since the state was read added [J s].
+    virial: f64,
+    /// Momentum the sub-steps gave the contact's wall [kg m/s].
+    wall_impulse: f64,
+}
+
+/// Sub-steps of a quiet cluster integrated ahead, without calendar events.
+///
+/// While a simple cluster is quiet nothing else can reach its members, so
+/// its sub-steps depend on its own state only. At the kick that makes it
+/// quiet the engine integrates them ahead, exactly as `step_cluster` would
+/// (same operations in the same order), up to the first step that is not
+/// *plain*: one at which a member changes cell (its new neighbourhood must
+/// be scanned with the state of that instant), the contact ends, or the next
+/// drift would leave the quiet window. Only that step, at `target`, goes on
+/// the calendar (`Cluster::scheduled`). The engine's own arrays keep the state of the last
+/// committed kick; whoever needs a member at a later time (a neighbour's
+/// prediction, a scan, a wake-up, the end of a run, a re-basing) first
+/// commits the plain steps whose cluster-step events would have been
+/// processed before the event being handled (`EventEngine::materialize`),
+/// so every observer sees the state the event-by-event run has, bit for bit.
+/// What differs is only the order in which the pair's virial and wall
+/// impulse are added into the engine's sums (round-off).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct QuietPlan {
+    /// Plain steps from the planning kick to `target` [–].
+    plain: u32,
+    /// Plain steps committed so far [–].
+    done: u32,
+    /// State after all plain steps, valid while nothing was committed.
+    end: QuietState,
+}
+
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
         let up = parent[parent[x as usize] as usize];
@@ -329,7 +375,7 @@ impl<C: Calendar> EventEngine<C> {
                     Partner::Wall(w) => Some(usize::from(w)),
                     Partner::Particle(_) => None,
                 });
-                if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall) {
+                if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall)? {
                     c.quiet_until = f64::NEG_INFINITY;
                 }
             }
@@ -573,7 +619,6 @@ impl<C: Calendar> EventEngine<C> {
                 cluster.quiet_tried,
             )
         };
-        self.push(Event::system(end, EventKind::ClusterStep { cluster: slot }))?;
         // The members' lines changed at this kick: every event predicted on
         // the old lines (by them or against them) is stale, quiet or not.
         let members = std::mem::take(
@@ -591,8 +636,10 @@ impl<C: Calendar> EventEngine<C> {
             .members = members;
         if quiet || (!tried && self.try_quiet(slot, t)?) {
             self.stats.quiet_steps += 1;
-            return Ok(());
+            let target = self.plan_quiet(slot);
+            return self.schedule(slot, target);
         }
+        self.schedule(slot, end)?;
         let members = std::mem::take(
             &mut self.clusters[slot as usize]
                 .as_mut()
@@ -667,7 +714,7 @@ impl<C: Calendar> EventEngine<C> {
             .members
             .clone();
         for &m in &members {
-            if self.quiet_scan(m, slot, t, until, margin, own_wall) {
+            if self.quiet_scan(m, slot, t, until, margin, own_wall)? {
                 return Ok(false);
             }
         }
@@ -690,7 +737,7 @@ impl<C: Calendar> EventEngine<C> {
         until: f64,
         margin: f64,
         own_wall: Option<usize>,
-    ) -> bool {
+    ) -> Result<bool, Error> {
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
         let cell = self.grid.cell_of[m as usize];
@@ -700,9 +747,18 @@ impl<C: Calendar> EventEngine<C> {
         let rm = self.pos[m as usize];
         let vm = self.vel[m as usize];
         let mut candidate = false;
+        let mut woken = Ok(());
         for &j in &found {
-            if self.member_of[j as usize] == slot {
+            let cj = self.member_of[j as usize];
+            if cj == slot {
                 continue;
+            }
+            // A neighbour integrated ahead is brought to its state at t.
+            if cj != NONE {
+                if let Err(e) = self.materialize(cj) {
+                    self.scratch.neighbours = found;
+                    return Err(e);
+                }
             }
             let (extra, window_end) = self.quiet_margin(j);
             let rj = self.position_at(j, t);
@@ -717,13 +773,13 @@ impl<C: Calendar> EventEngine<C> {
             });
             if near {
                 candidate = true;
-                self.wake(j);
+                woken = self.wake(j);
                 break;
             }
         }
         self.scratch.neighbours = found;
         if candidate {
-            return true;
+            return woken.map(|()| true);
         }
         let radius = self.constants.radius + margin;
         for axis in 0..3 {
@@ -748,11 +804,352 @@ impl<C: Calendar> EventEngine<C> {
             );
             for (wall, delay) in [(2 * axis, lower), (2 * axis + 1, upper)] {
                 if own_wall != Some(wall) && delay.is_some_and(|d| t + d <= until) {
-                    return true;
+                    return Ok(true);
                 }
             }
         }
-        false
+        Ok(false)
+    }
+
+    /// Pushes the cluster-step event of `slot` at `time` and makes it the
+    /// cluster's current one.
+    fn schedule(&mut self, slot: u32, time: f64) -> Result<(), Error> {
+        if let Some(c) = self.clusters[slot as usize].as_mut() {
+            c.scheduled = time;
+        }
+        self.push(Event::system(
+            time,
+            EventKind::ClusterStep { cluster: slot },
+        ))
+    }
+
+    /// Integrates quiet cluster `slot` ahead from its current kick
+    /// ([`QuietPlan`]) and returns the time of the step that must be an event.
+    fn plan_quiet(&mut self, slot: u32) -> f64 {
+        let Some(mut c) = self.clusters[slot as usize].take() else {
+            return f64::NAN;
+        };
+        // With the re-basing checked after every event, the plan must stay
+        // short of the count at which it would fall.
+        let budget = if !self.quiet_plans {
+            0
+        } else if self.exact_rebase {
+            self.rebase_threshold()
+                .saturating_sub(self.events_since_rebase + self.lazy_pending + 1)
+        } else {
+            u64::MAX
+        };
+        let mut plain = 0u32;
+        let mut state = self.quiet_state(&c);
+        if c.contacts.len() == 1 && c.members.len() <= 2 {
+            while u64::from(plain) < budget && plain < u32::MAX {
+                match self.quiet_step(&c, &state) {
+                    Some(s) => {
+                        state = s;
+                        plain += 1;
+                    }
+                    None => break,
+                }
+            }
+        }
+        let target = if plain > 0 {
+            c.plan = Some(QuietPlan {
+                plain,
+                done: 0,
+                end: state,
+            });
+            self.lazy_pending += u64::from(plain);
+            state.next_step
+        } else {
+            c.next_step
+        };
+        self.clusters[slot as usize] = Some(c);
+        target
+    }
+
+    /// The state of simple cluster `c` at its last kick, from the engine's arrays.
+    fn quiet_state(&self, c: &Cluster) -> QuietState {
+        let contact = &c.contacts[0];
+        let m0 = c.members[0] as usize;
+        let m1 = c.members.get(1).map_or(m0, |&m| m as usize);
+        QuietState {
+            pos: [self.pos[m0], self.pos[m1]],
+            vel: [self.vel[m0], self.vel[m1]],
+            time: [self.time[m0], self.time[m1]],
+            last_kick: contact.last_kick,
+            kick_force: contact.kick_force,
+            kick_virial: contact.kick_virial,
+            planned_end: contact.planned_end,
+            peak_overlap: contact.peak_overlap,
+            next_step: c.next_step,
+            virial: 0.0,
+            wall_impulse: 0.0,
+        }
+    }
+
+    /// One sub-step of quiet simple cluster `c` (one contact; two members,
+    /// or one on a wall) from state `s` to `s.next_step`, with the very
+    /// operations of [`Self::step_cluster`] and [`Self::predict_cluster`] in
+    /// their order, or `None` if the step is not plain ([`QuietPlan`]).
+    fn quiet_step(&self, c: &Cluster, s: &QuietState) -> Option<QuietState> {
+        let mut s = *s;
+        let t = s.next_step;
+        let n = c.members.len();
+        let contact = &c.contacts[0];
+        // 1. Members to t (`advance`, `rebin`): plain only in the same cell.
+        for k in 0..n {
+            let m = c.members[k];
+            s.pos[k] += s.vel[k] * (t - s.time[k]);
+            s.time[k] = t;
+            self.boundaries.wrap(&mut s.pos[k]);
+            let cell = self.grid.index(self.grid.coords_of(&s.pos[k]));
+            if cell != self.grid.cell_of[m as usize] {
+                return None;
+            }
+        }
+        let la = usize::from(c.members[0] != contact.a);
+        let at = |k: usize| s.pos[k] + s.vel[k] * (t - s.time[k]);
+        // 2-3. Force at t (`overlap`); a contact back at zero while receding ends.
+        let ra = at(la);
+        let (overlap, normal, distance, rate) = match contact.partner {
+            Partner::Particle(_) => {
+                let lb = 1 - la;
+                let d = self.boundaries.minimum_image(at(lb) - ra);
+                let r = d.norm();
+                let normal = d / r;
+                let rate = (s.vel[lb] - s.vel[la]).dot(&normal);
+                (self.sigma - r, normal, r, rate)
+            }
+            Partner::Wall(w) => {
+                let axis = usize::from(w / 2);
+                let mut normal = Vec3::zeros();
+                let h = if w % 2 == 0 {
+                    normal[axis] = -1.0;
+                    ra[axis] - self.lower_wall(axis, t)
+                } else {
+                    normal[axis] = 1.0;
+                    self.boundaries.upper_wall(axis) - ra[axis]
+                };
+                let mut wall_velocity = Vec3::zeros();
+                if w % 2 == 0 {
+                    wall_velocity[axis] = self.boundaries.lower_wall_speed(axis);
+                }
+                let rate = (wall_velocity - s.vel[la]).dot(&normal);
+                (self.constants.radius - h, normal, h, rate)
+            }
+        };
+        if overlap <= 0.0 && rate >= 0.0 && contact.opened < t {
+            return None;
+        }
+        let law = self.law(contact.partner);
+        let force = law.force(overlap);
+        s.peak_overlap = s.peak_overlap.max(overlap);
+        let force_vector = -normal * force;
+        let virial = match contact.partner {
+            Partner::Particle(_) => force * distance,
+            Partner::Wall(_) => 0.0,
+        };
+        let stiffness = law.local_stiffness(overlap);
+        // 6. Sub-step: t_c(v_n)/n, stability and drift guards.
+        let n_sub = self.substeps();
+        let mass = self.constants.mass;
+        let mut omega2 = [0.0f64; 2];
+        match contact.partner {
+            Partner::Particle(_) => {
+                omega2[la] += 2.0 * stiffness / mass;
+                omega2[1 - la] += 2.0 * stiffness / mass;
+            }
+            Partner::Wall(_) => omega2[la] += stiffness / mass,
+        }
+        let mut dt = f64::INFINITY.min(contact.dt);
+        for (k, &o) in omega2.iter().enumerate().take(n) {
+            if o > 0.0 {
+                dt = dt.min(STABILITY_GUARD / (n_sub * o.sqrt()));
+            }
+            let speed = s.vel[k].norm();
+            if speed > 0.0 {
+                dt = dt.min(DRIFT_GUARD * self.drift_margin / speed);
+            }
+        }
+        // Kicks, closing and opening together.
+        let weight = 0.5 * ((t - s.last_kick) + dt);
+        let dv = force_vector * (weight / mass);
+        s.vel[la] += dv;
+        match contact.partner {
+            Partner::Particle(_) => {
+                s.vel[1 - la] -= dv;
+                s.virial += virial * weight;
+            }
+            Partner::Wall(w) => s.wall_impulse -= mass * dv[usize::from(w / 2)],
+        }
+        s.last_kick = t;
+        s.kick_force = force_vector;
+        s.kick_virial = virial;
+        s.planned_end = t + dt;
+        s.next_step = t + dt;
+        // The drift after this kick must lie inside the window (`predict_cluster`).
+        if s.next_step <= c.quiet_until {
+            Some(s)
+        } else {
+            None
+        }
+    }
+
+    /// Writes the state after `steps` plain sub-steps of `c` into the
+    /// engine (members, contact, sums, counters); its members' lines changed.
+    fn commit_quiet(&mut self, c: &mut Cluster, s: &QuietState, steps: u32) {
+        if steps == 0 {
+            return;
+        }
+        for (k, &m) in c.members.iter().enumerate() {
+            let m = m as usize;
+            self.pos[m] = s.pos[k];
+            self.vel[m] = s.vel[k];
+            self.time[m] = s.time[k];
+        }
+        let contact = &mut c.contacts[0];
+        contact.last_kick = s.last_kick;
+        contact.kick_force = s.kick_force;
+        contact.kick_virial = s.kick_virial;
+        contact.planned_end = s.planned_end;
+        contact.peak_overlap = s.peak_overlap;
+        c.next_step = s.next_step;
+        self.virial += s.virial;
+        if let Partner::Wall(w) = contact.partner {
+            self.wall_impulse[usize::from(w)] += s.wall_impulse;
+        }
+        let steps = u64::from(steps);
+        self.stats.substeps += steps;
+        self.stats.quiet_steps += steps;
+        self.events_since_rebase += steps;
+        for &m in &c.members {
+            self.calendar.invalidate(m);
+        }
+    }
+
+    /// The cluster-step event of `slot` at `time`, for ordering against the horizon.
+    #[inline]
+    fn step_event(slot: u32, time: f64) -> Event {
+        Event::system(time, EventKind::ClusterStep { cluster: slot })
+    }
+
+    /// Commits the plain sub-steps of `slot`'s plan whose cluster-step
+    /// events sort before the event being processed (the horizon).
+    pub(crate) fn materialize(&mut self, slot: u32) -> Result<(), Error> {
+        let horizon = self.horizon;
+        let due = self.clusters[slot as usize].as_ref().is_some_and(|c| {
+            c.plan.is_some_and(|p| p.done < p.plain)
+                && Self::step_event(slot, c.next_step) < horizon
+        });
+        if !due {
+            return Ok(());
+        }
+        let mut c = self.clusters[slot as usize].take().expect("checked");
+        let mut plan = c.plan.expect("checked");
+        let mut state = self.quiet_state(&c);
+        let mut steps = 0;
+        let mut plain = true;
+        while plan.done + steps < plan.plain && Self::step_event(slot, state.next_step) < horizon {
+            match self.quiet_step(&c, &state) {
+                Some(s) => {
+                    state = s;
+                    steps += 1;
+                }
+                None => {
+                    plain = false;
+                    break;
+                }
+            }
+        }
+        self.commit_quiet(&mut c, &state, steps);
+        plan.done += steps;
+        self.lazy_pending -= u64::from(steps);
+        c.plan = Some(plan);
+        self.clusters[slot as usize] = Some(c);
+        if !plain {
+            return Err(Error::Internal(format!(
+                "quiet cluster {slot} re-integrated differently at t = {:.9e} s",
+                self.time()
+            )));
+        }
+        Ok(())
+    }
+
+    /// At the plan's target: commits what is left of it.
+    pub(crate) fn finish_plan(&mut self, slot: u32) -> Result<(), Error> {
+        let Some(mut c) = self.clusters[slot as usize].take() else {
+            return Ok(());
+        };
+        let mut result = Ok(());
+        if let Some(plan) = c.plan.take() {
+            let left = plan.plain - plan.done;
+            self.lazy_pending -= u64::from(left);
+            if plan.done == 0 {
+                self.commit_quiet(&mut c, &plan.end, left);
+            } else {
+                let mut state = self.quiet_state(&c);
+                for _ in 0..left {
+                    match self.quiet_step(&c, &state) {
+                        Some(s) => state = s,
+                        None => {
+                            result = Err(Error::Internal(format!(
+                                "quiet cluster {slot} re-integrated differently at t = {:.9e} s",
+                                self.time()
+                            )));
+                            break;
+                        }
+                    }
+                }
+                self.commit_quiet(&mut c, &state, left);
+            }
+        }
+        self.clusters[slot as usize] = Some(c);
+        result
+    }
+
+    /// Cuts `slot`'s plan back to its current drift (committed up to the
+    /// horizon first): its next step becomes an event again.
+    pub(crate) fn cancel_plan(&mut self, slot: u32) -> Result<(), Error> {
+        if self.clusters[slot as usize]
+            .as_ref()
+            .is_none_or(|c| c.plan.is_none())
+        {
+            return Ok(());
+        }
+        self.materialize(slot)?;
+        let c = self.clusters[slot as usize].as_mut().expect("checked");
+        let Some(plan) = c.plan.take() else {
+            return Ok(());
+        };
+        self.lazy_pending -= u64::from(plan.plain - plan.done);
+        let (next_step, scheduled) = (c.next_step, c.scheduled);
+        if scheduled != next_step {
+            self.orphans.push((scheduled, slot));
+            self.schedule(slot, next_step)?;
+        }
+        Ok(())
+    }
+
+    /// Commits every plan up to the horizon.
+    pub(crate) fn materialize_all(&mut self) -> Result<(), Error> {
+        if self.lazy_pending == 0 {
+            return Ok(());
+        }
+        for slot in 0..self.clusters.len() as u32 {
+            self.materialize(slot)?;
+        }
+        Ok(())
+    }
+
+    /// Cuts every plan back to its current drift.
+    pub(crate) fn cancel_all_plans(&mut self) -> Result<(), Error> {
+        if self.lazy_pending == 0 {
+            return Ok(());
+        }
+        for slot in 0..self.clusters.len() as u32 {
+            self.cancel_plan(slot)?;
+        }
+        Ok(())
     }
 
     /// Records a contact that ended at the step at `t`: the exact zero

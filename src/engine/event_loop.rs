@@ -187,6 +187,12 @@ pub(crate) struct Cluster {
     pub margin: f64,
     /// Whether a quiet window was already tried for this cluster.
     pub quiet_tried: bool,
+    /// Time [s] of the one cluster-step event that is current for this
+    /// cluster (`next_step`, or the target of a quiet plan).
+    pub scheduled: f64,
+    /// Sub-steps integrated ahead without events while quiet
+    /// (`cluster::QuietPlan`).
+    pub plan: Option<super::cluster::QuietPlan>,
 }
 
 impl Cluster {
@@ -199,6 +205,8 @@ impl Cluster {
             quiet_until: f64::NEG_INFINITY,
             margin: 0.0,
             quiet_tried: false,
+            scheduled: next_step,
+            plan: None,
         }
     }
 }
@@ -235,14 +243,31 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) virial: f64,
     /// Momentum given to each wall, index 2·axis + (0 lower, 1 upper) [kg m/s].
     pub(crate) wall_impulse: [f64; 6],
-    events_since_rebase: u64,
+    pub(crate) events_since_rebase: u64,
     same_time_run: u64,
     last_time: f64,
     pub(crate) scratch: super::cluster::Scratch,
     /// Whether isolated pairs may skip per-drift predictions (default true).
     pub(crate) quiet_pairs: bool,
+    /// Whether quiet sub-steps are integrated ahead without calendar
+    /// events (`cluster::QuietPlan`; default true).
+    pub(crate) quiet_plans: bool,
     /// Periodic axes with fewer than 4 cells (two images to try).
     pub(crate) small_axes: [bool; 3],
+    /// The event being processed (after a run: a stop at its end time).
+    /// A quiet plan's sub-step counts as done once its cluster-step event
+    /// would sort before this one (`cluster::QuietPlan`).
+    pub(crate) horizon: Event,
+    /// Planned quiet sub-steps not yet committed, over all clusters [–].
+    pub(crate) lazy_pending: u64,
+    /// Whether the re-basing is checked after every event (as in
+    /// [`Self::run_pair_touches`]): quiet plans must then never hold the
+    /// sub-step at which the re-basing would fall.
+    pub(crate) exact_rebase: bool,
+    /// Cluster-step events (time, cluster) left on the calendar by cancelled
+    /// quiet plans: dropped uncounted when popped, so that the count of
+    /// processed events (hence the re-basing) is the event-by-event run's.
+    pub(crate) orphans: Vec<(f64, u32)>,
 }
 
 impl<C: Calendar> EventEngine<C> {
@@ -307,7 +332,12 @@ impl<C: Calendar> EventEngine<C> {
             last_time: f64::NEG_INFINITY,
             scratch: Default::default(),
             quiet_pairs: true,
+            quiet_plans: true,
             small_axes: [false; 3],
+            horizon: Event::system(0.0, EventKind::Stop),
+            lazy_pending: 0,
+            exact_rebase: false,
+            orphans: Vec::new(),
         };
         engine.small_axes =
             std::array::from_fn(|a| engine.boundaries.periodic[a] && engine.grid.cells[a] < 4);
@@ -328,6 +358,14 @@ impl<C: Calendar> EventEngine<C> {
     /// for that test and for measuring the saving.
     pub fn set_quiet_pairs(&mut self, allowed: bool) {
         self.quiet_pairs = allowed;
+    }
+
+    /// Allows or forbids integrating a quiet cluster's sub-steps ahead of
+    /// the calendar (`cluster::QuietPlan`). Either way the trajectory is the
+    /// same bit for bit (tested); false exists for that test and for
+    /// measuring the saving.
+    pub fn set_quiet_plans(&mut self, allowed: bool) {
+        self.quiet_plans = allowed;
     }
 
     /// Whether there are no particles.
@@ -371,6 +409,7 @@ impl<C: Calendar> EventEngine<C> {
     /// moved to the current time on its line first, and everything is
     /// re-predicted, since every line changes; quiet clusters wake up.
     pub fn rescale_temperature(&mut self, target: f64) -> Result<(), Error> {
+        self.cancel_all_plans()?;
         let now = self.now;
         for i in 0..self.len() as u32 {
             self.advance(i, now);
@@ -455,10 +494,11 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Ends the quiet window of `j`'s cluster: from its next step on, its
     /// members predict every drift again.
-    #[inline]
-    pub(crate) fn wake(&mut self, j: u32) {
+    /// A quiet plan is cut back to the current drift first.
+    pub(crate) fn wake(&mut self, j: u32) -> Result<(), Error> {
         let c = self.member_of[j as usize];
         if c != NONE {
+            self.cancel_plan(c)?;
             if let Some(cluster) = self.clusters[c as usize].as_mut() {
                 if cluster.quiet_until > f64::NEG_INFINITY {
                     self.stats.quiet_woken += 1;
@@ -466,6 +506,7 @@ impl<C: Calendar> EventEngine<C> {
                 cluster.quiet_until = f64::NEG_INFINITY;
             }
         }
+        Ok(())
     }
 
     /// Whether `i` holds a contact with `other` (a particle id or a wall tag).
@@ -549,6 +590,14 @@ impl<C: Calendar> EventEngine<C> {
     #[inline]
     pub(crate) fn predict_pair(&mut self, i: u32, j: u32, limit: f64) -> Result<(), Error> {
         self.stats.pair_checks += 1;
+        let cj = self.member_of[j as usize];
+        if cj != NONE
+            && self.clusters[cj as usize]
+                .as_ref()
+                .is_some_and(|c| c.plan.is_some())
+        {
+            self.materialize(cj)?;
+        }
         let now = self.now;
         let rj = self.position_at(j, now);
         let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
@@ -563,7 +612,7 @@ impl<C: Calendar> EventEngine<C> {
                 near |= reach_time(d, &v, reach).is_some_and(|delay| now + delay <= quiet_end);
             });
             if near {
-                self.wake(j);
+                self.wake(j)?;
             }
         }
         let mut delay = f64::INFINITY;
@@ -734,11 +783,20 @@ impl<C: Calendar> EventEngine<C> {
             }
         }
         self.now = local_end;
+        // Everything up to `t_end` is done: so are the quiet sub-steps.
+        self.horizon = Event::system(local_end, EventKind::Stop);
+        self.materialize_all()?;
         self.stats.loop_seconds += start.elapsed().as_secs_f64();
-        if self.events_since_rebase > REBASE_EVENTS_PER_PARTICLE * self.len() as u64 {
+        if self.events_since_rebase > self.rebase_threshold() {
             self.rebase()?;
         }
         Ok(())
+    }
+
+    /// Events after which the clock is re-based [–].
+    #[inline]
+    pub(crate) fn rebase_threshold(&self) -> u64 {
+        REBASE_EVENTS_PER_PARTICLE * self.len() as u64
     }
 
     /// Processes events until `count` more pair touches have happened (or
@@ -746,20 +804,46 @@ impl<C: Calendar> EventEngine<C> {
     pub fn run_pair_touches(&mut self, count: u64) -> Result<(), Error> {
         let start = Instant::now();
         let target = self.stats.pair_touches + count;
+        // The re-basing is checked after every event here, so no quiet plan
+        // may hold the sub-step after which it would fall (see
+        // `cluster::QuietPlan`): plans are cut back before the count could
+        // reach the threshold.
+        self.exact_rebase = true;
+        let threshold = self.rebase_threshold();
+        if self.lazy_pending > 0 && self.events_since_rebase + self.lazy_pending >= threshold {
+            self.cancel_all_plans()?;
+        }
         while self.stats.pair_touches < target {
             let Some(event) = self.calendar.pop() else {
                 break;
             };
             self.process(event)?;
-            if self.events_since_rebase > REBASE_EVENTS_PER_PARTICLE * self.len() as u64 {
+            if self.lazy_pending > 0 && self.events_since_rebase + self.lazy_pending >= threshold {
+                self.cancel_all_plans()?;
+            }
+            if self.events_since_rebase > threshold {
                 self.rebase()?;
             }
         }
+        self.materialize_all()?;
+        self.exact_rebase = false;
         self.stats.loop_seconds += start.elapsed().as_secs_f64();
         Ok(())
     }
 
     fn process(&mut self, event: Event) -> Result<(), Error> {
+        if let EventKind::ClusterStep { cluster } = event.kind {
+            if !self.orphans.is_empty() {
+                let orphan = self
+                    .orphans
+                    .iter()
+                    .position(|&(t, c)| t == event.time && c == cluster);
+                if let Some(k) = orphan {
+                    self.orphans.swap_remove(k);
+                    return Ok(());
+                }
+            }
+        }
         if event.time < self.now {
             return Err(Error::Internal(format!(
                 "event at {:.17e} s popped after the clock reached {:.17e} s ({:?})",
@@ -786,6 +870,7 @@ impl<C: Calendar> EventEngine<C> {
             self.last_time = event.time;
         }
         self.now = event.time;
+        self.horizon = event;
         self.events_since_rebase += 1;
         let owner = event.particle.unwrap_or(0);
         match event.kind {
@@ -800,8 +885,9 @@ impl<C: Calendar> EventEngine<C> {
                     .clusters
                     .get(cluster as usize)
                     .and_then(|c| c.as_ref())
-                    .is_some_and(|c| c.next_step == event.time);
+                    .is_some_and(|c| c.scheduled == event.time);
                 if valid {
+                    self.finish_plan(cluster)?;
                     self.step_cluster(cluster, event.time)
                 } else {
                     self.stats.rejected += 1;
@@ -967,6 +1053,9 @@ impl<C: Calendar> EventEngine<C> {
         if offset == 0.0 {
             return Ok(());
         }
+        // A plan's states were integrated on the old origin; on the new one
+        // the same sub-steps round differently, so they are re-planned.
+        self.cancel_all_plans()?;
         self.calendar
             .rebase(offset)
             .map_err(|e| Error::Internal(format!("re-basing the calendar failed: {e}")))?;
@@ -975,6 +1064,7 @@ impl<C: Calendar> EventEngine<C> {
         }
         for cluster in self.clusters.iter_mut().flatten() {
             cluster.next_step -= offset;
+            cluster.scheduled -= offset;
             cluster.quiet_until -= offset;
             for c in &mut cluster.contacts {
                 c.opened -= offset;
@@ -987,6 +1077,10 @@ impl<C: Calendar> EventEngine<C> {
         }
         self.origin += offset;
         self.last_time -= offset;
+        self.horizon.time -= offset;
+        for orphan in &mut self.orphans {
+            orphan.0 -= offset;
+        }
         self.now = 0.0;
         self.events_since_rebase = 0;
         self.stats.rebases += 1;
