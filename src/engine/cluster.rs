@@ -708,12 +708,12 @@ impl<C: Calendar> EventEngine<C> {
             Partner::Wall(w) => Some(usize::from(w)),
             Partner::Particle(_) => None,
         };
-        let members = self.clusters[slot as usize]
-            .as_ref()
-            .expect("installed")
-            .members
-            .clone();
-        for &m in &members {
+        // A simple cluster has at most two members: no allocation.
+        let (members, count) = {
+            let m = &self.clusters[slot as usize].as_ref().expect("installed").members;
+            ([m[0], m.get(1).copied().unwrap_or(m[0])], m.len())
+        };
+        for &m in &members[..count] {
             if self.quiet_scan(m, slot, t, until, margin, own_wall)? {
                 return Ok(false);
             }
@@ -961,14 +961,20 @@ impl<C: Calendar> EventEngine<C> {
             }
             Partner::Wall(_) => omega2[la] += stiffness / mass,
         }
+        // The guards as in `step_cluster`, but a guard that is larger than
+        // dt by far more than round-off cannot change the minimum, so it is
+        // not evaluated (no square root or division on the common path).
         let mut dt = f64::INFINITY.min(contact.dt);
+        let drift = DRIFT_GUARD * self.drift_margin;
+        const SURE: f64 = 1.0 - 1e-9;
         for (k, &o) in omega2.iter().enumerate().take(n) {
-            if o > 0.0 {
+            let stiff_dt = n_sub * dt;
+            if o > 0.0 && o * (stiff_dt * stiff_dt) >= SURE * (STABILITY_GUARD * STABILITY_GUARD) {
                 dt = dt.min(STABILITY_GUARD / (n_sub * o.sqrt()));
             }
-            let speed = s.vel[k].norm();
-            if speed > 0.0 {
-                dt = dt.min(DRIFT_GUARD * self.drift_margin / speed);
+            let speed2 = s.vel[k].norm_squared();
+            if speed2 > 0.0 && speed2 * (dt * dt) >= SURE * (drift * drift) {
+                dt = dt.min(drift / speed2.sqrt());
             }
         }
         // Kicks, closing and opening together.

@@ -68,8 +68,10 @@ impl Grid {
     /// Integer coordinates of the cell holding `position` [m] (clamped into the grid).
     #[inline]
     pub fn coords_of(&self, position: &Vec3) -> [usize; 3] {
+        // For y ≥ 0 truncation is floor, and y in (−1, 0) or NaN gives 0
+        // either way, so no libm `floor` call is needed.
         std::array::from_fn(|a| {
-            let c = (position[a] / self.width[a]).floor();
+            let c = position[a] / self.width[a];
             if c < 0.0 {
                 0
             } else {

@@ -68,6 +68,10 @@ impl Boundaries {
         for axis in 0..3 {
             if self.periodic[axis] {
                 let l = self.lengths[axis];
+                // Inside [0, L) rem_euclid is the identity: skip its libm call.
+                if (0.0..l).contains(&p[axis]) {
+                    continue;
+                }
                 p[axis] = p[axis].rem_euclid(l);
                 // rem_euclid can return l itself for tiny negative inputs.
                 if p[axis] >= l {
