@@ -59,7 +59,14 @@ pub(crate) struct Scratch {
     contact_group: Vec<u32>,
     dt_group: Vec<f64>,
     omega2: Vec<f64>,
+    freed: Vec<u32>,
+    /// Emptied clusters kept for their vectors' capacity (at most
+    /// [`SPARE_CLUSTERS`]), so that a contact's cluster costs no allocation.
+    spare: Vec<Cluster>,
 }
+
+/// Most emptied clusters kept for reuse [–].
+const SPARE_CLUSTERS: usize = 64;
 
 /// State of a quiet simple cluster at one of its kicks: everything one of
 /// its sub-steps reads and writes (members in the cluster's order).
@@ -131,9 +138,33 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    fn new_cluster(&mut self, members: Vec<u32>) -> u32 {
-        let mut cluster = Cluster::new(self.now);
-        cluster.members = members;
+    /// An empty cluster whose drift ends at `next_step`, from the spares.
+    fn empty_cluster(&mut self, next_step: f64) -> Cluster {
+        match self.scratch.spare.pop() {
+            Some(mut c) => {
+                let (mut members, mut contacts) = (c.members, c.contacts);
+                members.clear();
+                contacts.clear();
+                c = Cluster::new(next_step);
+                c.members = members;
+                c.contacts = contacts;
+                c
+            }
+            None => Cluster::new(next_step),
+        }
+    }
+
+    /// Keeps an emptied cluster's vectors for reuse.
+    fn recycle(&mut self, cluster: Cluster) {
+        if self.scratch.spare.len() < SPARE_CLUSTERS {
+            self.scratch.spare.push(cluster);
+        }
+    }
+
+    fn new_cluster(&mut self, first: u32, second: Option<u32>) -> u32 {
+        let mut cluster = self.empty_cluster(self.now);
+        cluster.members.push(first);
+        cluster.members.extend(second);
         self.stats.clusters_formed += 1;
         self.install(cluster)
     }
@@ -203,16 +234,18 @@ impl<C: Calendar> EventEngine<C> {
         match (partner, ci, cj) {
             // A free particle on a wall, or two free particles: a new cluster, stepped now.
             (Partner::Wall(_), NONE, _) | (Partner::Particle(_), NONE, NONE) => {
-                let mut members = vec![i];
-                if let Partner::Particle(j) = partner {
-                    members.push(j);
-                }
-                for &m in &members {
+                let second = match partner {
+                    Partner::Particle(j) => Some(j),
+                    Partner::Wall(_) => None,
+                };
+                let members = [i, second.unwrap_or(i)];
+                let members = &members[..1 + usize::from(second.is_some())];
+                for &m in members {
                     self.advance(m, t);
                 }
-                let slot = self.new_cluster(members.clone());
+                let slot = self.new_cluster(i, second);
                 let contact = self.contact(i, partner, impact_speed, relative_speed, members.len());
-                for &m in &members {
+                for &m in members {
                     self.member_of[m as usize] = slot;
                 }
                 self.link(i, partner)?;
@@ -544,10 +577,14 @@ impl<C: Calendar> EventEngine<C> {
             self.clusters[slot as usize] = Some(c);
             return self.predict_cluster(slot, t);
         }
-        let mut split: Vec<Cluster> = (0..groups)
-            .map(|g| Cluster::new(t + self.scratch.dt_group[g]))
-            .collect();
-        let mut freed: Vec<u32> = Vec::new();
+        let mut split: Vec<Cluster> = Vec::with_capacity(groups);
+        for g in 0..groups {
+            let next_step = t + self.scratch.dt_group[g];
+            let cluster = self.empty_cluster(next_step);
+            split.push(cluster);
+        }
+        let mut freed = std::mem::take(&mut self.scratch.freed);
+        freed.clear();
         for (index, &m) in c.members.iter().enumerate() {
             match self.scratch.member_group[index] {
                 NONE => freed.push(m),
@@ -583,15 +620,21 @@ impl<C: Calendar> EventEngine<C> {
         for &m in &freed {
             self.member_of[m as usize] = NONE;
         }
+        self.recycle(c);
         // Every group's drift is set before anyone predicts against it.
         for &slot in &installed {
             self.predict_cluster(slot, t)?;
         }
+        let mut result = Ok(());
         for &m in &freed {
             self.calendar.invalidate(m);
-            self.predict_all(m, f64::INFINITY)?;
+            result = self.predict_all(m, f64::INFINITY);
+            if result.is_err() {
+                break;
+            }
         }
-        Ok(())
+        self.scratch.freed = freed;
+        result
     }
 
     fn install(&mut self, cluster: Cluster) -> u32 {
@@ -841,9 +884,10 @@ impl<C: Calendar> EventEngine<C> {
         };
         let mut plain = 0u32;
         let mut state = self.quiet_state(&c);
+        let boxes = self.safe_boxes(&c);
         if c.contacts.len() == 1 && c.members.len() <= 2 {
             while u64::from(plain) < budget && plain < u32::MAX {
-                match self.quiet_step(&c, &state) {
+                match self.quiet_step(&c, &state, &boxes) {
                     Some(s) => {
                         state = s;
                         plain += 1;
@@ -865,6 +909,18 @@ impl<C: Calendar> EventEngine<C> {
         };
         self.clusters[slot as usize] = Some(c);
         target
+    }
+
+    /// Per member, a box inside its cell (shrunk by 1e-9 of the width) in
+    /// which `wrap` is the identity and `coords_of` gives that cell for
+    /// sure, so that a quiet sub-step checks the cell by comparisons alone.
+    fn safe_boxes(&self, c: &Cluster) -> [(Vec3, Vec3); 2] {
+        std::array::from_fn(|k| {
+            let m = c.members.get(k).copied().unwrap_or(c.members[0]);
+            let (lo, hi) = self.grid.bounds(self.grid.cell_of[m as usize]);
+            let shrink = Vec3::from_fn(|a, _| 1e-9 * self.grid.width[a]);
+            (lo + shrink, hi - shrink)
+        })
     }
 
     /// The state of simple cluster `c` at its last kick, from the engine's arrays.
@@ -891,7 +947,12 @@ impl<C: Calendar> EventEngine<C> {
     /// or one on a wall) from state `s` to `s.next_step`, with the very
     /// operations of [`Self::step_cluster`] and [`Self::predict_cluster`] in
     /// their order, or `None` if the step is not plain ([`QuietPlan`]).
-    fn quiet_step(&self, c: &Cluster, s: &QuietState) -> Option<QuietState> {
+    fn quiet_step(
+        &self,
+        c: &Cluster,
+        s: &QuietState,
+        boxes: &[(Vec3, Vec3); 2],
+    ) -> Option<QuietState> {
         let mut s = *s;
         let t = s.next_step;
         let n = c.members.len();
@@ -901,6 +962,11 @@ impl<C: Calendar> EventEngine<C> {
             let m = c.members[k];
             s.pos[k] += s.vel[k] * (t - s.time[k]);
             s.time[k] = t;
+            let (lo, hi) = &boxes[k];
+            let p = &s.pos[k];
+            if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
+                continue;
+            }
             self.boundaries.wrap(&mut s.pos[k]);
             let cell = self.grid.index(self.grid.coords_of(&s.pos[k]));
             if cell != self.grid.cell_of[m as usize] {
@@ -953,24 +1019,26 @@ impl<C: Calendar> EventEngine<C> {
         // 6. Sub-step: t_c(v_n)/n, stability and drift guards.
         let n_sub = self.substeps();
         let mass = self.constants.mass;
-        let mut omega2 = [0.0f64; 2];
-        match contact.partner {
-            Partner::Particle(_) => {
-                omega2[la] += 2.0 * stiffness / mass;
-                omega2[1 - la] += 2.0 * stiffness / mass;
-            }
-            Partner::Wall(_) => omega2[la] += stiffness / mass,
-        }
+        // ω² m of every member: 2 K for a pair's two, K on a wall.
+        let omega2_mass = match contact.partner {
+            Partner::Particle(_) => 2.0 * stiffness,
+            Partner::Wall(_) => stiffness,
+        };
         // The guards as in `step_cluster`, but a guard that is larger than
         // dt by far more than round-off cannot change the minimum, so it is
         // not evaluated (no square root or division on the common path).
         let mut dt = f64::INFINITY.min(contact.dt);
         let drift = DRIFT_GUARD * self.drift_margin;
         const SURE: f64 = 1.0 - 1e-9;
-        for (k, &o) in omega2.iter().enumerate().take(n) {
+        let guard2 = SURE * (STABILITY_GUARD * STABILITY_GUARD) * mass;
+        for k in 0..n {
             let stiff_dt = n_sub * dt;
-            if o > 0.0 && o * (stiff_dt * stiff_dt) >= SURE * (STABILITY_GUARD * STABILITY_GUARD) {
-                dt = dt.min(STABILITY_GUARD / (n_sub * o.sqrt()));
+            if omega2_mass > 0.0 && omega2_mass * (stiff_dt * stiff_dt) >= guard2 {
+                // `step_cluster` sums into zero: 0 + x = x for x > 0.
+                let o = omega2_mass / mass;
+                if o > 0.0 {
+                    dt = dt.min(STABILITY_GUARD / (n_sub * o.sqrt()));
+                }
             }
             let speed2 = s.vel[k].norm_squared();
             if speed2 > 0.0 && speed2 * (dt * dt) >= SURE * (drift * drift) {
@@ -1053,10 +1121,11 @@ impl<C: Calendar> EventEngine<C> {
         let mut c = self.clusters[slot as usize].take().expect("checked");
         let mut plan = c.plan.expect("checked");
         let mut state = self.quiet_state(&c);
+        let boxes = self.safe_boxes(&c);
         let mut steps = 0;
         let mut plain = true;
         while plan.done + steps < plan.plain && Self::step_event(slot, state.next_step) < horizon {
-            match self.quiet_step(&c, &state) {
+            match self.quiet_step(&c, &state, &boxes) {
                 Some(s) => {
                     state = s;
                     steps += 1;
@@ -1094,8 +1163,9 @@ impl<C: Calendar> EventEngine<C> {
                 self.commit_quiet(&mut c, &plan.end, left);
             } else {
                 let mut state = self.quiet_state(&c);
+                let boxes = self.safe_boxes(&c);
                 for _ in 0..left {
-                    match self.quiet_step(&c, &state) {
+                    match self.quiet_step(&c, &state, &boxes) {
                         Some(s) => state = s,
                         None => {
                             result = Err(Error::Internal(format!(
