@@ -753,7 +753,10 @@ impl<C: Calendar> EventEngine<C> {
         };
         // A simple cluster has at most two members: no allocation.
         let (members, count) = {
-            let m = &self.clusters[slot as usize].as_ref().expect("installed").members;
+            let m = &self.clusters[slot as usize]
+                .as_ref()
+                .expect("installed")
+                .members;
             ([m[0], m.get(1).copied().unwrap_or(m[0])], m.len())
         };
         for &m in &members[..count] {
@@ -958,11 +961,9 @@ impl<C: Calendar> EventEngine<C> {
         let n = c.members.len();
         let contact = &c.contacts[0];
         // 1. Members to t (`advance`, `rebin`): plain only in the same cell.
-        for k in 0..n {
-            let m = c.members[k];
+        for (k, (&m, (lo, hi))) in c.members.iter().zip(boxes).enumerate() {
             s.pos[k] += s.vel[k] * (t - s.time[k]);
             s.time[k] = t;
-            let (lo, hi) = &boxes[k];
             let p = &s.pos[k];
             if (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) {
                 continue;

@@ -21,6 +21,20 @@ use crate::event::record::{Event, ParticleId, Stamp};
 /// compares one integer per child. Only nodes
 /// with equal times fall back to the full [`Event`] order through the slab,
 /// so the pop order is exactly the total order of [`Event`].
+///
+/// Time buckets in front of the heap: once the pop rate is known (after
+/// [`RATE_POPS`] pops per particle), only the near future is kept in the
+/// heap. Time is cut into buckets of [`TARGET_PER_BUCKET`] expected pops
+/// each; an event whose bucket is already open goes into the heap, one in
+/// the next [`RING`] buckets is appended to that bucket's list (O(1)), one
+/// farther out to an overflow list, which is sorted into the ring once per
+/// `RING` buckets. When the heap holds nothing current, the next bucket is
+/// opened and its current events move into the heap. The bucket index
+/// ⌊(t − origin)/width⌋ never decreases with t, so every event in the heap
+/// precedes every event in a bucket, and events of equal time share a
+/// bucket: the pop order is still exactly the total order of [`Event`]. The
+/// heap stays small (cache-resident) instead of holding every prediction;
+/// the width is re-estimated from the pops of each ring cycle.
 #[derive(Debug, Clone)]
 pub struct LazyHeap {
     nodes: Vec<Node>,
@@ -29,6 +43,59 @@ pub struct LazyHeap {
     counters: Vec<Stamp>,
     stale_dropped: u64,
     compaction_limit: usize,
+    tiers: Option<Tiers>,
+    /// Pops counted for the rate estimate, and the times of the first and
+    /// the last of them [s].
+    rate_pops: u64,
+    rate_start: f64,
+    last_time: f64,
+}
+
+/// Pops per particle before the bucket width is first estimated [–].
+pub const RATE_POPS: u64 = 4;
+/// Expected pops per bucket [–].
+pub const TARGET_PER_BUCKET: f64 = 32.0;
+/// Buckets in the ring [–].
+pub const RING: u64 = 4096;
+
+/// The buckets in front of the heap.
+#[derive(Debug, Clone)]
+struct Tiers {
+    /// Start of bucket 0 [s].
+    origin: f64,
+    /// Bucket width [s].
+    width: f64,
+    /// Buckets below this index are open (their events are in the heap).
+    opened: u64,
+    /// Bucket i (opened ≤ i < opened + RING) at position i mod RING.
+    ring: Vec<Vec<Event>>,
+    ring_count: usize,
+    overflow: Vec<Event>,
+    /// Pops since the ring cycle began, and the time of its first [s].
+    cycle_pops: u64,
+    cycle_start: f64,
+}
+
+impl Tiers {
+    fn new(origin: f64, width: f64) -> Self {
+        Self {
+            origin,
+            width,
+            opened: 0,
+            ring: vec![Vec::new(); RING as usize],
+            ring_count: 0,
+            overflow: Vec::new(),
+            cycle_pops: 0,
+            cycle_start: origin,
+        }
+    }
+
+    /// Bucket of time `t`: monotone in t; times before the origin share bucket 0.
+    #[inline]
+    fn bucket(&self, t: f64) -> u64 {
+        let x = (t - self.origin) / self.width;
+        if x > 0.0 { x as u64 } else { 0 }
+    }
 }
 
 /// Children per heap node: four 16-byte nodes fill one 64-byte cache line,
@@ -56,6 +123,162 @@ fn time_key(time: f64) -> u64 {
 }
 
 impl LazyHeap {
+    /// Stores `event` in the heap itself.
+    #[inline]
+    fn heap_insert(&mut self, event: Event) {
+        let slot = match self.free.pop() {
+            Some(slot) => {
+                self.slab[slot as usize] = event;
+                slot
+            }
+            None => {
+                self.slab.push(event);
+                (self.slab.len() - 1) as u32
+            }
+        };
+        self.nodes.push(Node {
+            key: time_key(event.time),
+            slot,
+        });
+        self.sift_up(self.nodes.len() - 1);
+        if self.nodes.len() > self.compaction_limit {
+            self.compact();
+        }
+    }
+
+    /// Counts a pop at `time` for the rate estimate; the first estimate
+    /// switches the buckets on.
+    #[inline]
+    fn count_pop(&mut self, time: f64) {
+        self.last_time = time;
+        match self.tiers.as_mut() {
+            Some(tiers) => tiers.cycle_pops += 1,
+            None => {
+                if self.rate_pops == 0 {
+                    self.rate_start = time;
+                }
+                self.rate_pops += 1;
+                if self.rate_pops >= RATE_POPS * self.counters.len() as u64 + 1024 {
+                    let span = time - self.rate_start;
+                    self.rate_pops = 0;
+                    if span > 0.0 {
+                        let width = TARGET_PER_BUCKET * span
+                            / (RATE_POPS * self.counters.len() as u64 + 1024) as f64;
+                        self.retier(width);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Puts every stored event (current ones) into a fresh set of buckets of
+    /// `width` [s] starting at the last popped time; the heap is emptied.
+    fn retier(&mut self, width: f64) {
+        if !(width > 0.0 && width.is_finite()) {
+            return;
+        }
+        let mut all = match self.tiers.take() {
+            Some(mut tiers) => {
+                let mut all = std::mem::take(&mut tiers.overflow);
+                for bucket in &mut tiers.ring {
+                    all.append(bucket);
+                }
+                all
+            }
+            None => Vec::new(),
+        };
+        for node in &self.nodes {
+            all.push(self.slab[node.slot as usize]);
+        }
+        self.nodes.clear();
+        self.slab.clear();
+        self.free.clear();
+        let before = all.len();
+        all.retain(|e| e.is_current(&self.counters));
+        self.stale_dropped += (before - all.len()) as u64;
+        self.compaction_limit = self.floor_limit();
+        let mut tiers = Tiers::new(self.last_time, width);
+        tiers.overflow = all;
+        self.tiers = Some(tiers);
+    }
+
+    /// Opens the next bucket that holds anything (its current events move
+    /// into the heap); false if no event is left outside the heap.
+    fn open_next(&mut self) -> bool {
+        loop {
+            let Some(tiers) = self.tiers.as_mut() else {
+                return false;
+            };
+            if tiers.ring_count == 0 {
+                // Nothing in the ring: jump to the block of the earliest
+                // overflow event.
+                let counters = &self.counters;
+                let before = tiers.overflow.len();
+                tiers.overflow.retain(|e| e.is_current(counters));
+                self.stale_dropped += (before - tiers.overflow.len()) as u64;
+                let Some(first) = tiers.overflow.iter().map(|e| tiers.bucket(e.time)).min() else {
+                    return false;
+                };
+                tiers.opened = tiers.opened.max(first - first % RING);
+            }
+            let i = tiers.opened;
+            if i % RING == 0 {
+                // A new ring cycle: re-estimate the width if the rate drifted.
+                if tiers.cycle_pops > 0 {
+                    let expected = RING as f64 * TARGET_PER_BUCKET;
+                    let ratio = tiers.cycle_pops as f64 / expected;
+                    let span = self.last_time - tiers.cycle_start;
+                    tiers.cycle_pops = 0;
+                    tiers.cycle_start = self.last_time;
+                    if !(0.25..=4.0).contains(&ratio) && span > 0.0 {
+                        let width = tiers.width / ratio;
+                        self.retier(width);
+                        continue;
+                    }
+                }
+                // Sort the overflow events of this cycle into the ring.
+                let counters = &self.counters;
+                let overflow = std::mem::take(&mut tiers.overflow);
+                let mut kept = Vec::with_capacity(overflow.len());
+                let mut dropped = 0u64;
+                for e in overflow {
+                    if !e.is_current(counters) {
+                        dropped += 1;
+                        continue;
+                    }
+                    let b = tiers.bucket(e.time);
+                    if b < i + RING {
+                        // b ≥ i: everything below i was opened already.
+                        tiers.ring[(b.max(i) % RING) as usize].push(e);
+                        tiers.ring_count += 1;
+                    } else {
+                        kept.push(e);
+                    }
+                }
+                tiers.overflow = kept;
+                self.stale_dropped += dropped;
+            }
+            let mut bucket = std::mem::take(&mut tiers.ring[(i % RING) as usize]);
+            tiers.ring_count -= bucket.len();
+            tiers.opened = i + 1;
+            let mut moved = false;
+            for e in bucket.drain(..) {
+                if e.is_current(&self.counters) {
+                    self.heap_insert(e);
+                    moved = true;
+                } else {
+                    self.stale_dropped += 1;
+                }
+            }
+            if let Some(tiers) = self.tiers.as_mut() {
+                tiers.ring[(i % RING) as usize] = bucket;
+            }
+            if moved {
+                return true;
+            }
+        }
+    }
+
     fn floor_limit(&self) -> usize {
         4 * self.counters.len() + 1024
     }
@@ -165,6 +388,10 @@ impl Calendar for LazyHeap {
             counters: vec![0; particle_count],
             stale_dropped: 0,
             compaction_limit: 0,
+            tiers: None,
+            rate_pops: 0,
+            rate_start: 0.0,
+            last_time: 0.0,
         };
         calendar.compaction_limit = calendar.floor_limit();
         calendar
@@ -181,24 +408,19 @@ impl Calendar for LazyHeap {
     #[inline]
     fn push(&mut self, event: Event) -> Result<(), CalendarError> {
         check(&event, &self.counters)?;
-        let slot = match self.free.pop() {
-            Some(slot) => {
-                self.slab[slot as usize] = event;
-                slot
+        if let Some(tiers) = self.tiers.as_mut() {
+            let b = tiers.bucket(event.time);
+            if b >= tiers.opened {
+                if b - tiers.opened < RING {
+                    tiers.ring[(b % RING) as usize].push(event);
+                    tiers.ring_count += 1;
+                } else {
+                    tiers.overflow.push(event);
+                }
+                return Ok(());
             }
-            None => {
-                self.slab.push(event);
-                (self.slab.len() - 1) as u32
-            }
-        };
-        self.nodes.push(Node {
-            key: time_key(event.time),
-            slot,
-        });
-        self.sift_up(self.nodes.len() - 1);
-        if self.nodes.len() > self.compaction_limit {
-            self.compact();
         }
+        self.heap_insert(event);
         Ok(())
     }
 
@@ -210,33 +432,46 @@ impl Calendar for LazyHeap {
 
     #[inline]
     fn pop(&mut self) -> Option<Event> {
-        while let Some(&top) = self.nodes.first() {
-            let event = self.slab[top.slot as usize];
-            self.free.push(top.slot);
-            self.remove_top();
-            if event.is_current(&self.counters) {
-                return Some(event);
+        loop {
+            while let Some(&top) = self.nodes.first() {
+                let event = self.slab[top.slot as usize];
+                self.free.push(top.slot);
+                self.remove_top();
+                if event.is_current(&self.counters) {
+                    self.count_pop(event.time);
+                    return Some(event);
+                }
+                self.stale_dropped += 1;
             }
-            self.stale_dropped += 1;
+            if !self.open_next() {
+                return None;
+            }
         }
-        None
     }
 
     fn peek(&mut self) -> Option<Event> {
-        while let Some(&top) = self.nodes.first() {
-            let event = self.slab[top.slot as usize];
-            if event.is_current(&self.counters) {
-                return Some(event);
+        loop {
+            while let Some(&top) = self.nodes.first() {
+                let event = self.slab[top.slot as usize];
+                if event.is_current(&self.counters) {
+                    return Some(event);
+                }
+                self.free.push(top.slot);
+                self.remove_top();
+                self.stale_dropped += 1;
             }
-            self.free.push(top.slot);
-            self.remove_top();
-            self.stale_dropped += 1;
+            if !self.open_next() {
+                return None;
+            }
         }
-        None
     }
 
     fn stored(&self) -> usize {
         self.nodes.len()
+            + self
+                .tiers
+                .as_ref()
+                .map_or(0, |t| t.ring_count + t.overflow.len())
     }
 
     fn stale_dropped(&self) -> u64 {
@@ -247,6 +482,32 @@ impl Calendar for LazyHeap {
         if !offset.is_finite() {
             return Err(CalendarError::NonFiniteTime { time: offset });
         }
+        self.last_time -= offset;
+        self.rate_start -= offset;
+        if let Some(width) = self.tiers.as_ref().map(|t| t.width) {
+            // Everything back into the heap's slab, shifted there, then new buckets.
+            let mut all = Vec::new();
+            if let Some(mut tiers) = self.tiers.take() {
+                all = std::mem::take(&mut tiers.overflow);
+                for bucket in &mut tiers.ring {
+                    all.append(bucket);
+                }
+            }
+            for e in all {
+                self.heap_insert(e);
+            }
+            self.rebase_heap(offset);
+            self.retier(width);
+            return Ok(());
+        }
+        self.rebase_heap(offset);
+        Ok(())
+    }
+}
+
+impl LazyHeap {
+    /// Shifts the heap's own events by `offset`, dropping stale ones.
+    fn rebase_heap(&mut self, offset: f64) {
         let before = self.nodes.len();
         let (slab, counters, free) = (&mut self.slab, &self.counters, &mut self.free);
         self.nodes.retain_mut(|node| {
@@ -264,7 +525,6 @@ impl Calendar for LazyHeap {
         // tie-break order differs from the old heap order.
         self.heapify();
         self.compaction_limit = (2 * self.nodes.len()).max(self.floor_limit());
-        Ok(())
     }
 }
 
