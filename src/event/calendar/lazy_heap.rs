@@ -65,6 +65,8 @@ struct Tiers {
     origin: f64,
     /// Bucket width [s].
     width: f64,
+    /// 1 / width [s⁻¹] (a product by a positive constant is monotone too).
+    inverse_width: f64,
     /// Buckets below this index are open (their events are in the heap).
     opened: u64,
     /// Bucket i (opened ≤ i < opened + RING) at position i mod RING.
@@ -81,6 +83,7 @@ impl Tiers {
         Self {
             origin,
             width,
+            inverse_width: 1.0 / width,
             opened: 0,
             ring: vec![Vec::new(); RING as usize],
             ring_count: 0,
@@ -93,7 +96,7 @@ impl Tiers {
     /// Bucket of time `t`: monotone in t; times before the origin share bucket 0.
     #[inline]
     fn bucket(&self, t: f64) -> u64 {
-        let x = (t - self.origin) / self.width;
+        let x = (t - self.origin) * self.inverse_width;
         if x > 0.0 { x as u64 } else { 0 }
     }
 }
