@@ -1062,11 +1062,9 @@ fn non_finite_state_is_caught_at_the_chokepoint_with_particle_and_time() {
             "the rest of the gas ran"
         );
     }
-    // DEM reports the first bad particle in its storage order (sorted by
-    // cell), so only particle 3 is poisoned here.
-    let mut dem_start = start.clone();
-    dem_start.velocities[7] = Vec3::zeros();
-    let dem = Dem::new(dem_start, DemConfig::new(1e-7, start.constants.radius));
+    // DEM reports the lowest id among the bad particles (its storage order
+    // is cell order): particle 3, with 7 poisoned too.
+    let dem = Dem::new(start.clone(), DemConfig::new(1e-7, start.constants.radius));
     let message = dem.expect_err("poisoned DEM").to_string();
     eprintln!("DEM: {message}");
     assert!(message.contains("particle 3 "), "{message}");

@@ -695,13 +695,16 @@ impl Dem {
     /// position, velocity or force.
     fn non_finite_error(&self) -> Error {
         let time = self.time();
-        let bad = (0..self.ids.len()).find(|&k| {
-            self.positions[k]
-                .iter()
-                .chain(&self.velocities[k])
-                .chain(&self.forces[k])
-                .any(|x| !x.is_finite())
-        });
+        // The lowest id among the bad particles (storage order is cell order).
+        let bad = (0..self.ids.len())
+            .filter(|&k| {
+                self.positions[k]
+                    .iter()
+                    .chain(&self.velocities[k])
+                    .chain(&self.forces[k])
+                    .any(|x| !x.is_finite())
+            })
+            .min_by_key(|&k| self.ids[k]);
         match bad {
             Some(k) => Error::Internal(format!(
                 "non-finite state at t = {time:e} s (step {}): particle {} has position {:?} m, \
