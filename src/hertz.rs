@@ -108,6 +108,12 @@ impl ContactLaw {
         (1.25 * self.reduced_mass * speed * speed / self.stiffness).powf(0.4)
     }
 
+    /// The impact speed [m/s] whose peak overlap δ_m is `overlap` [m]:
+    /// v = sqrt(k δ^{5/2} / (5/4 μ)), the inverse of [`Self::peak_overlap`].
+    pub fn speed_for_peak_overlap(&self, overlap: f64) -> f64 {
+        (self.stiffness * overlap.powf(2.5) / (1.25 * self.reduced_mass)).sqrt()
+    }
+
     /// Exact contact duration t_c = C_H δ_m / v [s] (Eq. 22); scales as v^{-1/5}.
     /// Infinite for `speed` = 0.
     pub fn duration(&self, speed: f64) -> f64 {
@@ -204,6 +210,15 @@ mod tests {
         assert!((profile(0.5 * DURATION_CONSTANT) - 1.0).abs() < 1e-12);
         assert_eq!(profile(-0.1), 0.0);
         assert_eq!(profile(DURATION_CONSTANT + 0.1), 0.0);
+    }
+
+    #[test]
+    fn speed_for_peak_overlap_inverts_peak_overlap() {
+        let law = ContactLaw::pair(0.5e-3, 1.3e-6, 1e7, 0.3);
+        for v in [1e-3, 0.5, 2.5, 70.0] {
+            let back = law.speed_for_peak_overlap(law.peak_overlap(v));
+            assert!((back / v - 1.0).abs() < 1e-12, "{v}: {back}");
+        }
     }
 
     #[test]

@@ -25,9 +25,10 @@
 //! --nocapture NAME`): the long run `long_run_without_time_round_off_trouble`
 //! (1e7 events, 20–80 s with the machine's load;
 //! `SOFTGRAN_LONG_EVENTS=100000000` for DESIGN's 1e8: 216 s, passed),
-//! and two BUG reproducers that fail today, each documented where it
-//! stands: `five_body_star_restitution_at_the_binary_bound` and
-//! `overlap_beyond_a_diameter_is_reported_not_nan`.
+//! and one BUG reproducer that fails today, documented where it stands:
+//! `five_body_star_restitution_at_the_binary_bound`. (The second one this
+//! suite found, an impact beyond a diameter passing unreported, is fixed:
+//! `overlap_beyond_a_diameter_is_reported_not_nan` now runs by default.)
 
 mod common_hybrid;
 
@@ -1124,19 +1125,14 @@ fn non_finite_state_is_caught_at_the_chokepoint_with_particle_and_time() {
     }
 }
 
-/// BUG: an impact too fast for the Hertz law (δ_m > 2R: the centres would
-/// pass through each other) is not reported. Head-on pair at 100 m/s,
-/// default material, δ_m/2R = 1.37: at n_sub = 2 both particles' states
-/// become NaN inside `run_until` (particle 0 first, at t = 1.2227e-4 s),
-/// found only by a later `check_finite`; at n_sub = 50 the run stays finite
-/// but the spheres pass through each other (deepest overlap 0.999 · 2R,
-/// then the normal d/|d| flips and pushes them apart on the wrong sides).
-/// The contact normal is undefined once |d| → 0. Expected: `run_until`
-/// returns an error naming the pair, the overlap and the time (as the touch
-/// chokepoint does) once an overlap reaches 2R. Run: `cargo test --release --test hard_cases -- --ignored
-/// overlap_beyond_a_diameter`.
+/// An impact too fast for the Hertz law (δ_m > 2R: the centres would pass
+/// through each other) stops the run with an error naming the pair, the
+/// speed and the time (the engine's impact chokepoint), at any n_sub. Found
+/// as a bug by this suite: head-on pair at 100 m/s, default material
+/// (δ_m/2R = 1.37), gave NaN inside `run_until` at n_sub = 2 and spheres
+/// passing through each other at n_sub = 50, unreported. Just below the
+/// limit the same pair bounces back on its own side.
 #[test]
-#[ignore = "BUG: an overlap reaching 2R gives NaN (n_sub = 2) or spheres passing through each other (n_sub = 50), unreported (src/engine/cluster.rs)"]
 fn overlap_beyond_a_diameter_is_reported_not_nan() {
     let c = constants();
     let speed = 100.0;
@@ -1153,37 +1149,50 @@ fn overlap_beyond_a_diameter_is_reported_not_nan() {
     );
     assert!(c.pair.peak_overlap(speed) > 2.0 * c.radius);
     let tc = c.pair.duration(speed);
-    let mut failures = Vec::new();
     for substeps in [2u32, 50] {
         let mut engine = hybrid(pair.clone(), substeps);
-        let run = engine.run_until(gap / speed + 3.0 * tc);
-        let finite = engine.check_finite();
-        let s = engine.snapshot();
-        let peak = engine
-            .take_records()
-            .iter()
-            .map(|r| r.peak_overlap)
-            .fold(0.0, f64::max);
-        eprintln!(
-            "n_sub = {substeps}: run {run:?}, finite {finite:?}, deepest overlap / 2R {:.3}, x1 − x0 = {:.3e} m",
-            peak / (2.0 * c.radius),
-            s.positions[1].x - s.positions[0].x
+        let message = engine
+            .run_until(gap / speed + 3.0 * tc)
+            .expect_err("an impact beyond a diameter must be refused")
+            .to_string();
+        eprintln!("n_sub = {substeps}: {message}");
+        assert!(
+            message.contains("pair 0-1") || message.contains("pair 1-0"),
+            "{message}"
         );
-        // Either a reported error, or a finite state in which the spheres
-        // did not pass through each other (sphere 1 started at +x of 0).
-        let crossed = s
-            .boundaries
-            .minimum_image(s.positions[1] - s.positions[0])
-            .x
-            < 0.0;
-        if run.is_ok() && (finite.is_err() || crossed) {
-            failures.push(substeps);
-        }
+        assert!(message.contains("too soft"), "{message}");
+        engine.check_finite().expect("still finite when refused");
     }
-    assert!(
-        failures.is_empty(),
-        "run_until succeeded with NaN or spheres passed through each other at n_sub = {failures:?}"
+    // 0.9 of the limiting speed: a deep but legal contact, no pass-through.
+    let limit = c.pair.speed_for_peak_overlap(2.0 * c.radius);
+    let slow = 0.9 * limit;
+    let pair = system(
+        periodic(20.0 * c.radius),
+        vec![p, p + Vec3::new(2.0 * c.radius + gap, 0.0, 0.0)],
+        vec![
+            Vec3::new(0.5 * slow, 0.0, 0.0),
+            Vec3::new(-0.5 * slow, 0.0, 0.0),
+        ],
     );
+    let mut engine = hybrid(pair, 200);
+    engine
+        .run_until(gap / slow + 3.0 * c.pair.duration(slow))
+        .expect("a legal impact");
+    // One contact, as deep as the binary solution says (0.92 · 2R), and the
+    // pair bounced back: velocities reversed with the binary accuracy at
+    // n_sub = 200 (|e − 1| ~ 1e-8 at moderate depth; 1e-6 allowed here).
+    let s = engine.snapshot();
+    let records = engine.take_records();
+    assert_eq!(records.len(), 1);
+    let expected = c.pair.peak_overlap(slow);
+    assert!(
+        (records[0].peak_overlap / expected - 1.0).abs() < 1e-3,
+        "{} vs {expected}",
+        records[0].peak_overlap
+    );
+    assert!(expected / (2.0 * c.radius) > 0.9);
+    let e = (s.velocities[1].x - s.velocities[0].x) / slow;
+    assert!((e - 1.0).abs() < 1e-6, "e − 1 = {:.3e}", e - 1.0);
 }
 
 // --------------------------------------------------------------- long run

@@ -221,6 +221,9 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) constants: MaterialConstants,
     pub(crate) boundaries: Boundaries,
     pub(crate) model: ContactModel,
+    /// Largest normal impact speeds [m/s] the Hertz law can stop (pair,
+    /// wall): see [`Self::check_impact`].
+    impact_limits: [f64; 2],
     pub(crate) pos: Vec<Vec3>,
     pub(crate) vel: Vec<Vec3>,
     pub(crate) time: Vec<f64>,
@@ -309,10 +312,15 @@ impl<C: Calendar> EventEngine<C> {
             .boundaries
             .piston
             .map_or(0.0, |p| p.speed * system.time);
+        let radius = system.constants.radius;
         let mut engine = Self {
             constants: system.constants,
             boundaries: system.boundaries,
             model,
+            impact_limits: [
+                system.constants.pair.speed_for_peak_overlap(2.0 * radius),
+                system.constants.wall.speed_for_peak_overlap(radius),
+            ],
             pos,
             vel: system.velocities,
             time: vec![0.0; n],
@@ -1001,6 +1009,7 @@ impl<C: Calendar> EventEngine<C> {
                 }
                 self.stats.pair_touches += 1;
                 let impact_speed = -approach / d.norm();
+                self.check_impact(i, Some(j), impact_speed)?;
                 self.open_contact(i, Partner::Particle(j), impact_speed, v.norm())
             }
         }
@@ -1052,9 +1061,44 @@ impl<C: Calendar> EventEngine<C> {
                 self.predict_all(i, f64::INFINITY)
             }
             ContactModel::Hybrid { .. } => {
+                self.check_impact(i, None, v.abs())?;
                 self.open_contact(i, Partner::Wall(wall), v.abs(), v.abs())
             }
         }
+    }
+
+    /// The chokepoint for impacts the Hertz law cannot stop: a pair whose
+    /// binary peak overlap would reach a diameter (the centres would pass
+    /// through each other), or a particle whose wall overlap would reach its
+    /// radius (its centre would cross the wall). Such a run stops with an
+    /// error naming the bodies, the speed and the time, instead of producing
+    /// NaN or spheres passing through each other.
+    fn check_impact(&self, i: u32, j: Option<u32>, speed: f64) -> Result<(), Error> {
+        let limit = self.impact_limits[usize::from(j.is_none())];
+        if speed < limit {
+            return Ok(());
+        }
+        let radius = self.constants.radius;
+        let (law, reach, bodies) = match j {
+            Some(j) => (&self.constants.pair, 2.0 * radius, format!("pair {i}-{j}")),
+            None => (
+                &self.constants.wall,
+                radius,
+                format!("particle {i} on a wall"),
+            ),
+        };
+        Err(Error::Internal(format!(
+            "{bodies} met at t = {:.9e} s with normal speed {speed:.4e} m/s: the Hertz peak \
+             overlap would be {:.3} of {} (at most {limit:.4e} m/s can be stopped); the \
+             particles are too soft for this impact",
+            self.time(),
+            law.peak_overlap(speed) / reach,
+            if j.is_some() {
+                "a diameter"
+            } else {
+                "a radius"
+            },
+        )))
     }
 
     /// Shifts the clock so that the current time is zero: every stored
