@@ -649,7 +649,16 @@ impl<C: Calendar> EventEngine<C> {
             Partner::Particle(_) => 1.0,
             Partner::Wall(_) => 2.0,
         };
-        let margin = 1.05 * factor * contact.impact_speed * (until - t) + 1e-9 * self.sigma;
+        // The velocity change still to come is bounded by the contact's
+        // normal energy *now*, not by its impact speed: a pair (or a
+        // particle on a wall) left over by a split may hold a contact opened
+        // slowly and then compressed by bodies that have since left, and
+        // rebounds much faster than v_n (the margin was then too small and
+        // a third body's touch went unpredicted: tests/issue_missed_touch.rs).
+        let speed = contact
+            .impact_speed
+            .max(self.normal_energy_speed(&contact, t));
+        let margin = 1.05 * factor * speed * (until - t) + 1e-9 * self.sigma;
         let drift_end = self.clusters[slot as usize]
             .as_ref()
             .expect("installed")
@@ -676,6 +685,30 @@ impl<C: Calendar> EventEngine<C> {
         cluster.margin = margin;
         self.stats.quiet_clusters += 1;
         Ok(true)
+    }
+
+    /// Normal speed [m/s] of contact `c` at `t` once all of its elastic
+    /// energy is released, sqrt(w² + 2 U(δ)/μ) (w the normal relative
+    /// speed, U the Hertz energy, μ the law's reduced mass): with no third
+    /// body, energy conservation keeps the normal relative speed below it for
+    /// the rest of the contact. For a contact that has been isolated since
+    /// its touch it equals the impact speed.
+    fn normal_energy_speed(&self, c: &Contact, t: f64) -> f64 {
+        let (overlap, normal, _) = self.overlap(c, t);
+        let partner_velocity = match c.partner {
+            Partner::Particle(b) => self.vel[b as usize],
+            Partner::Wall(w) => {
+                let axis = usize::from(w / 2);
+                let mut wall_velocity = Vec3::zeros();
+                if w % 2 == 0 {
+                    wall_velocity[axis] = self.boundaries.lower_wall_speed(axis);
+                }
+                wall_velocity
+            }
+        };
+        let w = (partner_velocity - self.vel[c.a as usize]).dot(&normal);
+        let law = self.law(c.partner);
+        (w * w + 2.0 * law.energy(overlap) / law.reduced_mass).sqrt()
     }
 
     /// Whether anything can come within reach of quiet member `m` (state
