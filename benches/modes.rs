@@ -32,8 +32,6 @@
 //! (`-- sweep`, `-- scaling`, `-- walls`, `-- profiles` for one part;
 //! results: `notes/modes_bench.md`).
 
-use std::alloc::{GlobalAlloc, Layout};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, SamplingMode};
@@ -44,45 +42,18 @@ use softgran::engine::{ContactModel, EventEngine};
 use softgran::scene::Scene;
 use softgran::system::System;
 
-/// Global allocator that counts live and peak heap bytes.
-struct Counting;
-
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every call is forwarded unchanged to the system allocator; the
-// counters are only statistics.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: forwarded with the caller's layout.
-        let p = unsafe { std::alloc::System.alloc(layout) };
-        if !p.is_null() {
-            let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-            PEAK.fetch_max(live, Ordering::Relaxed);
-        }
-        p
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `alloc` with this layout.
-        unsafe { std::alloc::System.dealloc(ptr, layout) };
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
+static ALLOCATOR: softgran::alloc_stats::CountingAllocator =
+    softgran::alloc_stats::CountingAllocator;
 
 /// Starts a peak-memory window; returns the live bytes now.
 fn memory_window() -> usize {
-    let live = LIVE.load(Ordering::Relaxed);
-    PEAK.store(live, Ordering::Relaxed);
-    live
+    softgran::alloc_stats::start_peak_window()
 }
 
 /// Peak live bytes since the window started, above its start.
 fn memory_peak(start: usize) -> usize {
-    PEAK.load(Ordering::Relaxed).saturating_sub(start)
+    softgran::alloc_stats::peak_since(start)
 }
 
 /// The process's peak resident set [MiB] (`VmHWM`).

@@ -37,9 +37,7 @@
 //!
 //! Speed is measured and reported, never asserted.
 
-use std::alloc::{GlobalAlloc, Layout};
 use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use softgran::derived::Derived;
@@ -48,49 +46,9 @@ use softgran::event::{Calendar, LazyHeap, ParticleMinima};
 use softgran::scene::Scene;
 use softgran::system::System;
 
-/// Global allocator that counts live and peak heap bytes.
-struct Counting;
-
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every call is forwarded unchanged to the system allocator; the
-// counters are only statistics.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: same contract as the caller's.
-        let p = unsafe { std::alloc::System.alloc(layout) };
-        if !p.is_null() {
-            let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-            PEAK.fetch_max(live, Ordering::Relaxed);
-        }
-        p
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { std::alloc::System.dealloc(ptr, layout) };
-        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        // SAFETY: same contract as the caller's.
-        let p = unsafe { std::alloc::System.realloc(ptr, layout, new_size) };
-        if !p.is_null() {
-            if new_size >= layout.size() {
-                let grow = new_size - layout.size();
-                let live = LIVE.fetch_add(grow, Ordering::Relaxed) + grow;
-                PEAK.fetch_max(live, Ordering::Relaxed);
-            } else {
-                LIVE.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
-            }
-        }
-        p
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
+static ALLOCATOR: softgran::alloc_stats::CountingAllocator =
+    softgran::alloc_stats::CountingAllocator;
 
 /// Published collisions/s, Smallenburg (2022), best of three variants.
 fn published(n: usize, nu: f64) -> Option<f64> {
@@ -195,8 +153,7 @@ fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
 /// One calendar on one scene: prints a row, returns collisions/s.
 fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measure: u64) -> f64 {
     let n = system.len();
-    let heap_before = LIVE.load(Ordering::Relaxed);
-    PEAK.store(heap_before, Ordering::Relaxed);
+    let heap_before = softgran::alloc_stats::start_peak_window();
     let reset = reset_peak_rss();
     let rss_before = status_bytes("VmRSS:");
     let build = Instant::now();
@@ -210,7 +167,7 @@ fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measur
     let (wall, cpu) = timed_collisions(&mut engine, measure * n as u64 / 2);
     let d = delta(&s0, engine.statistics());
     let stale = engine.stale_dropped() - stale0;
-    let heap_peak = PEAK.load(Ordering::Relaxed) - heap_before;
+    let heap_peak = softgran::alloc_stats::peak_since(heap_before);
     let hwm = status_bytes("VmHWM:");
     let hwm_rise = hwm.saturating_sub(rss_before);
     drop(engine);

@@ -13,6 +13,7 @@
 //! temperatures per unit mass, T = ⟨|v − u|²⟩/3 [m² s⁻²]. Reduced quantities
 //! (ν, n*, T*, Π) are converted in [`units`] and named so.
 
+pub mod alloc_stats;
 pub mod cli;
 pub mod compare;
 pub mod derived;

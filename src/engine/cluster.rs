@@ -428,14 +428,7 @@ impl<C: Calendar> EventEngine<C> {
             // Separation rate along the normal (negative while approaching).
             let rate = match contact.partner {
                 Partner::Particle(b) => (self.vel[b as usize] - velocity_a).dot(&normal),
-                Partner::Wall(w) => {
-                    let axis = usize::from(w / 2);
-                    let mut wall_velocity = Vec3::zeros();
-                    if w % 2 == 0 {
-                        wall_velocity[axis] = self.boundaries.lower_wall_speed(axis);
-                    }
-                    (wall_velocity - velocity_a).dot(&normal)
-                }
+                Partner::Wall(w) => (self.wall_velocity(w) - velocity_a).dot(&normal),
             };
             // A contact opened at this very instant (δ = 0 by construction)
             // cannot end before its first drift: the velocities it sees may
@@ -790,14 +783,7 @@ impl<C: Calendar> EventEngine<C> {
         let (overlap, normal, _) = self.overlap(c, t);
         let partner_velocity = match c.partner {
             Partner::Particle(b) => self.vel[b as usize],
-            Partner::Wall(w) => {
-                let axis = usize::from(w / 2);
-                let mut wall_velocity = Vec3::zeros();
-                if w % 2 == 0 {
-                    wall_velocity[axis] = self.boundaries.lower_wall_speed(axis);
-                }
-                wall_velocity
-            }
+            Partner::Wall(w) => self.wall_velocity(w),
         };
         let w = (partner_velocity - self.vel[c.a as usize]).dot(&normal);
         let law = self.law(c.partner);
@@ -1021,20 +1007,8 @@ impl<C: Calendar> EventEngine<C> {
                 (self.sigma - r, normal, r, rate)
             }
             Partner::Wall(w) => {
-                let axis = usize::from(w / 2);
-                let mut normal = Vec3::zeros();
-                let h = if w % 2 == 0 {
-                    normal[axis] = -1.0;
-                    ra[axis] - self.lower_wall(axis, t)
-                } else {
-                    normal[axis] = 1.0;
-                    self.boundaries.upper_wall(axis) - ra[axis]
-                };
-                let mut wall_velocity = Vec3::zeros();
-                if w % 2 == 0 {
-                    wall_velocity[axis] = self.boundaries.lower_wall_speed(axis);
-                }
-                let rate = (wall_velocity - s.vel[la]).dot(&normal);
+                let (normal, h) = self.wall_gap(w, &ra, t);
+                let rate = (self.wall_velocity(w) - s.vel[la]).dot(&normal);
                 (self.constants.radius - h, normal, h, rate)
             }
         };

@@ -1193,6 +1193,34 @@ impl<C: Calendar> EventEngine<C> {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// Unit normal of wall `w` (from the particle into the wall) and the
+    /// distance h [m] of a centre at `ra` from the wall at local time `t`.
+    #[inline]
+    pub(crate) fn wall_gap(&self, w: u8, ra: &Vec3, t: f64) -> (Vec3, f64) {
+        let axis = usize::from(w / 2);
+        let mut normal = Vec3::zeros();
+        let h = if w % 2 == 0 {
+            normal[axis] = -1.0;
+            ra[axis] - self.lower_wall(axis, t)
+        } else {
+            normal[axis] = 1.0;
+            self.boundaries.upper_wall(axis) - ra[axis]
+        };
+        (normal, h)
+    }
+
+    /// Velocity of wall `w` [m/s]: the piston's for the lower wall of its
+    /// axis, zero otherwise.
+    #[inline]
+    pub(crate) fn wall_velocity(&self, w: u8) -> Vec3 {
+        let axis = usize::from(w / 2);
+        let mut velocity = Vec3::zeros();
+        if w % 2 == 0 {
+            velocity[axis] = self.boundaries.lower_wall_speed(axis);
+        }
+        velocity
+    }
+
     /// Overlap [m] of a contact at local time `t` on the members' lines, and
     /// the unit normal from `a` towards its partner (for a wall: from the
     /// particle into the wall), and the centre distance [m].
@@ -1206,15 +1234,7 @@ impl<C: Calendar> EventEngine<C> {
                 (self.sigma - r, d / r, r)
             }
             Partner::Wall(w) => {
-                let axis = usize::from(w / 2);
-                let mut normal = Vec3::zeros();
-                let h = if w % 2 == 0 {
-                    normal[axis] = -1.0;
-                    ra[axis] - self.lower_wall(axis, t)
-                } else {
-                    normal[axis] = 1.0;
-                    self.boundaries.upper_wall(axis) - ra[axis]
-                };
+                let (normal, h) = self.wall_gap(w, &ra, t);
                 (self.constants.radius - h, normal, h)
             }
         }
