@@ -86,6 +86,9 @@ pub type Summary = RunSummary;
 pub const FINE_BLOCKS: u64 = 320;
 /// Most rescale rounds after equilibration [–].
 pub const MAX_RESCALES: usize = 5;
+/// Steps between scans of the contact slots for the oldest open contact
+/// (`Sample::open_since`, a lower bound in between) [–].
+const OPEN_SINCE_EVERY: u64 = 64;
 
 /// Tracks E − W_piston over the measured stretch.
 #[derive(Debug, Clone, Copy, Default)]
@@ -291,6 +294,14 @@ pub fn run_dem(
 }
 
 fn sample(dem: &Dem, phase: Phase) -> Sample<'_> {
+    sample_with(dem, phase, dem.earliest_open_contact())
+}
+
+/// A sample whose `open_since` is given: a value found at an earlier step
+/// is still a valid lower bound (a contact open now was open then, or
+/// started after), so the step loop refreshes it only now and then instead
+/// of scanning every contact slot at every step.
+fn sample_with(dem: &Dem, phase: Phase, open_since: f64) -> Sample<'_> {
     Sample {
         step: dem.steps(),
         time: dem.time(),
@@ -299,7 +310,7 @@ fn sample(dem: &Dem, phase: Phase) -> Sample<'_> {
         ids: dem.ids(),
         positions: dem.positions(),
         velocities: dem.velocities(),
-        open_since: dem.earliest_open_contact(),
+        open_since,
     }
 }
 
@@ -319,6 +330,8 @@ fn run_phase(
     let give_up = estimate.saturating_mul(100).max(1000);
     // Files are checkpointed twenty times a phase (and at its end).
     let checkpoint_every = (estimate / 20).max(1);
+    // The oldest open contact is looked up every OPEN_SINCE_EVERY steps.
+    let mut open_since = dem.earliest_open_contact();
     loop {
         let done = match stop {
             Stop::Steps(s) => dem.steps() - first_step >= s,
@@ -350,7 +363,10 @@ fn run_phase(
         if let Some(w) = watch.as_deref_mut() {
             w.observe(dem);
         }
-        schedule.after_step(&sample(dem, phase), dem.ended_contacts())?;
+        if dem.steps() % OPEN_SINCE_EVERY == 0 {
+            open_since = dem.earliest_open_contact();
+        }
+        schedule.after_step(&sample_with(dem, phase, open_since), dem.ended_contacts())?;
         if (dem.steps() - first_step) % checkpoint_every == 0 {
             schedule.checkpoint()?;
         }

@@ -243,8 +243,8 @@ impl ContactStatistics {
                     0.0
                 }
             }),
-            mean_impact_speed: self.pair_impact_speed_sum / pairs,
-            mean_peak_overlap: self.pair_peak_overlap_sum / pairs,
+            mean_impact_speed: self.mean_pair_impact_speed(),
+            mean_peak_overlap: self.mean_pair_peak_overlap(),
             mean_wall_contact_duration: self.mean_wall_duration(),
             mean_time_between_contacts: self.gap_sum / self.gap_count as f64,
             times_between_contacts: self.gap_count,

@@ -197,7 +197,8 @@ pub struct Sample<'a> {
     pub positions: &'a [[f64; 3]],
     /// Velocities [m/s] in storage order.
     pub velocities: &'a [[f64; 3]],
-    /// Start time [s] of the oldest contact still open (+∞ when none).
+    /// Start time [s] of the oldest contact still open (+∞ when none), or
+    /// any lower bound of it (an earlier step's value is one).
     pub open_since: f64,
 }
 
