@@ -52,6 +52,8 @@ pub const QUIET_WINDOW: f64 = 1.25;
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Scratch {
     pub neighbours: Vec<u32>,
+    /// Hard mode: pair touches found by one prediction (time [s], partner).
+    pub touches: Vec<(f64, u32)>,
     parent: Vec<u32>,
     local: Vec<u32>,
     force: Vec<Vec3>,
@@ -308,7 +310,7 @@ impl<C: Calendar> EventEngine<C> {
                 self.stats.largest_cluster = self.stats.largest_cluster.max(size as u64);
                 self.calendar.invalidate(joiner);
                 let rest = end - t;
-                let drift = self.vel[joiner as usize].norm() * rest;
+                let drift = self.particles[joiner as usize].vel.norm() * rest;
                 if rest > contact_dt || drift > DRIFT_GUARD * self.drift_margin {
                     self.cut(a, t);
                     return self.step_cluster(a, t);
@@ -399,10 +401,10 @@ impl<C: Calendar> EventEngine<C> {
             let excess = contact.planned_end - t;
             if excess > 0.0 {
                 let dv = contact.kick_force * (0.5 * excess * inverse_mass);
-                self.vel[contact.a as usize] -= dv;
+                self.particles[contact.a as usize].vel -= dv;
                 match contact.partner {
                     Partner::Particle(b) => {
-                        self.vel[b as usize] += dv;
+                        self.particles[b as usize].vel += dv;
                         self.virial -= contact.kick_virial * 0.5 * excess;
                     }
                     // The inverse of the wall bookkeeping of `step_cluster`.
@@ -453,10 +455,10 @@ impl<C: Calendar> EventEngine<C> {
             let (overlap, normal, distance) = self.overlap(contact, t);
             let law = self.law(contact.partner);
             let partner = contact.partner;
-            let velocity_a = self.vel[contact.a as usize];
+            let velocity_a = self.particles[contact.a as usize].vel;
             // Separation rate along the normal (negative while approaching).
             let rate = match contact.partner {
-                Partner::Particle(b) => (self.vel[b as usize] - velocity_a).dot(&normal),
+                Partner::Particle(b) => (self.particles[b as usize].vel - velocity_a).dot(&normal),
                 Partner::Wall(w) => (self.wall_velocity(w) - velocity_a).dot(&normal),
             };
             // A contact opened at this very instant (δ = 0 by construction)
@@ -558,7 +560,7 @@ impl<C: Calendar> EventEngine<C> {
                     .min(STABILITY_GUARD / (n_sub * scratch.omega2[index].sqrt()));
             }
             // Pre-kick speed; the factor leaves room for the opening kick.
-            let speed = self.vel[m as usize].norm();
+            let speed = self.particles[m as usize].vel.norm();
             if speed > 0.0 {
                 scratch.dt_group[g] =
                     scratch.dt_group[g].min(DRIFT_GUARD * self.drift_margin / speed);
@@ -569,10 +571,10 @@ impl<C: Calendar> EventEngine<C> {
             let dt = scratch.dt_group[scratch.contact_group[index] as usize];
             let weight = 0.5 * ((t - contact.last_kick) + dt);
             let dv = scratch.force[index] * (weight / mass);
-            self.vel[contact.a as usize] += dv;
+            self.particles[contact.a as usize].vel += dv;
             match contact.partner {
                 Partner::Particle(b) => {
-                    self.vel[b as usize] -= dv;
+                    self.particles[b as usize].vel -= dv;
                     self.virial += scratch.virial[index] * weight;
                 }
                 Partner::Wall(w) => {
@@ -811,10 +813,10 @@ impl<C: Calendar> EventEngine<C> {
     fn normal_energy_speed(&self, c: &Contact, t: f64) -> f64 {
         let (overlap, normal, _) = self.overlap(c, t);
         let partner_velocity = match c.partner {
-            Partner::Particle(b) => self.vel[b as usize],
+            Partner::Particle(b) => self.particles[b as usize].vel,
             Partner::Wall(w) => self.wall_velocity(w),
         };
-        let w = (partner_velocity - self.vel[c.a as usize]).dot(&normal);
+        let w = (partner_velocity - self.particles[c.a as usize].vel).dot(&normal);
         let law = self.law(c.partner);
         (w * w + 2.0 * law.energy(overlap) / law.reduced_mass).sqrt()
     }
@@ -838,8 +840,8 @@ impl<C: Calendar> EventEngine<C> {
         self.grid.for_each_neighbour_cell(cell, |c| {
             self.grid.for_each_in_cell(c, |j| found.push(j));
         });
-        let rm = self.pos[m as usize];
-        let vm = self.vel[m as usize];
+        let rm = self.particles[m as usize].pos;
+        let vm = self.particles[m as usize].vel;
         let mut candidate = false;
         let mut woken = Ok(());
         for &j in &found {
@@ -857,7 +859,7 @@ impl<C: Calendar> EventEngine<C> {
             let (extra, window_end) = self.quiet_margin(j);
             let rj = self.position_at(j, t);
             let d = self.boundaries.minimum_image(rj - rm);
-            let v = self.vel[j as usize] - vm;
+            let v = self.particles[j as usize].vel - vm;
             let reach = self.sigma + margin + extra;
             let limit = until.min(self.line_end(j).max(window_end));
             let mut near = false;
@@ -987,9 +989,9 @@ impl<C: Calendar> EventEngine<C> {
         let m0 = c.members[0] as usize;
         let m1 = c.members.get(1).map_or(m0, |&m| m as usize);
         QuietState {
-            pos: [self.pos[m0], self.pos[m1]],
-            vel: [self.vel[m0], self.vel[m1]],
-            time: [self.time[m0], self.time[m1]],
+            pos: [self.particles[m0].pos, self.particles[m1].pos],
+            vel: [self.particles[m0].vel, self.particles[m1].vel],
+            time: [self.particles[m0].time, self.particles[m1].time],
             last_kick: contact.last_kick,
             kick_force: contact.kick_force,
             kick_virial: contact.kick_virial,
@@ -1230,9 +1232,9 @@ impl<C: Calendar> EventEngine<C> {
                 continue;
             }
             let m = m as usize;
-            self.pos[m] = s.pos[k];
-            self.vel[m] = s.vel[k];
-            self.time[m] = s.time[k];
+            self.particles[m].pos = s.pos[k];
+            self.particles[m].vel = s.vel[k];
+            self.particles[m].time = s.time[k];
             self.calendar.invalidate(m as u32);
         }
         let steps = u64::from(steps);
@@ -1366,7 +1368,7 @@ impl<C: Calendar> EventEngine<C> {
                 let ra = self.position_at(contact.a, contact.last_kick);
                 let rb = self.position_at(b, contact.last_kick);
                 let d = self.boundaries.minimum_image(rb - ra);
-                let v = self.vel[b as usize] - self.vel[contact.a as usize];
+                let v = self.particles[b as usize].vel - self.particles[contact.a as usize].vel;
                 crate::event::predict::separation_time(&d, &v, self.sigma).unwrap_or(elapsed)
             }
             Partner::Wall(_) => {

@@ -235,6 +235,18 @@ impl Cluster {
     }
 }
 
+/// A particle's lazy state: position [m] and velocity [m/s] at its own
+/// local time [s]; between events it moves on the straight line through
+/// them. One 64-byte record, so that a prediction reads one cache line per
+/// neighbour (three with separate arrays).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct ParticleState {
+    pub pos: Vec3,
+    pub vel: Vec3,
+    pub time: f64,
+}
+
 /// The event-driven engine. `C` is the calendar design.
 pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) constants: MaterialConstants,
@@ -243,9 +255,8 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     /// Largest normal impact speeds [m/s] the Hertz law can stop (pair,
     /// wall): see [`Self::check_impact`].
     impact_limits: [f64; 2],
-    pub(crate) pos: Vec<Vec3>,
-    pub(crate) vel: Vec<Vec3>,
-    pub(crate) time: Vec<f64>,
+    /// Lazy particle states, one cache line each.
+    pub(crate) particles: Vec<ParticleState>,
     pub(crate) member_of: Vec<u32>,
     pub(crate) links: Vec<[u32; MAX_LINKS]>,
     pub(crate) link_count: Vec<u8>,
@@ -285,6 +296,8 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) quiet_plans: bool,
     /// Periodic axes with fewer than 4 cells (two images to try).
     pub(crate) small_axes: [bool; 3],
+    /// Whether any of `small_axes` is set.
+    any_small_axis: bool,
     /// The event being processed (after a run: a stop at its end time).
     /// A quiet plan's sub-step counts as done once its cluster-step event
     /// would sort before this one (`cluster::QuietPlan`).
@@ -405,9 +418,15 @@ impl<C: Calendar> EventEngine<C> {
                 system.constants.pair.speed_for_peak_overlap(2.0 * radius),
                 system.constants.wall.speed_for_peak_overlap(radius),
             ],
-            pos,
-            vel: system.velocities,
-            time: vec![0.0; n],
+            particles: pos
+                .iter()
+                .zip(&system.velocities)
+                .map(|(&pos, &vel)| ParticleState {
+                    pos,
+                    vel,
+                    time: 0.0,
+                })
+                .collect(),
             member_of: vec![NONE; n],
             links: vec![[NONE; MAX_LINKS]; n],
             link_count: vec![0; n],
@@ -432,6 +451,7 @@ impl<C: Calendar> EventEngine<C> {
             quiet_pairs: true,
             quiet_plans: true,
             small_axes: [false; 3],
+            any_small_axis: false,
             horizon: Event::system(0.0, EventKind::Stop),
             lazy_pending: 0,
             exact_rebase: false,
@@ -450,6 +470,7 @@ impl<C: Calendar> EventEngine<C> {
         engine.small_axes = std::array::from_fn(|a| {
             engine.shells.is_none() && engine.boundaries.periodic[a] && engine.grid.cells[a] < 4
         });
+        engine.any_small_axis = engine.small_axes.iter().any(|&s| s);
         for i in 0..n as u32 {
             engine.predict_all(i, f64::INFINITY)?;
         }
@@ -458,7 +479,7 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Number of particles.
     pub fn len(&self) -> usize {
-        self.pos.len()
+        self.particles.len()
     }
 
     /// Allows or forbids quiet isolated pairs (`cluster::try_quiet`). Quiet
@@ -479,7 +500,7 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Whether there are no particles.
     pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
+        self.particles.is_empty()
     }
 
     /// Absolute simulated time of the last processed event [s].
@@ -523,16 +544,17 @@ impl<C: Calendar> EventEngine<C> {
         for i in 0..self.len() as u32 {
             self.advance(i, now);
         }
-        let measured = crate::units::granular_temperature(&self.vel);
+        let velocities: Vec<Vec3> = self.particles.iter().map(|p| p.vel).collect();
+        let measured = crate::units::granular_temperature(&velocities);
         if !(measured > 0.0 && target.is_finite() && target > 0.0) {
             return Err(Error::Internal(format!(
                 "cannot rescale a temperature of {measured:e} m^2/s^2 to {target:e} m^2/s^2"
             )));
         }
-        let mean = self.vel.iter().sum::<Vec3>() / self.len() as f64;
+        let mean = velocities.iter().sum::<Vec3>() / self.len() as f64;
         let factor = (target / measured).sqrt();
-        for v in &mut self.vel {
-            *v = mean + (*v - mean) * factor;
+        for p in &mut self.particles {
+            p.vel = mean + (p.vel - mean) * factor;
         }
         for cluster in self.clusters.iter_mut().flatten() {
             cluster.quiet_until = f64::NEG_INFINITY;
@@ -560,8 +582,8 @@ impl<C: Calendar> EventEngine<C> {
     /// Position of particle `i` at local time `t` on its current line [m].
     #[inline]
     pub(crate) fn position_at(&self, i: u32, t: f64) -> Vec3 {
-        let i = i as usize;
-        self.pos[i] + self.vel[i] * (t - self.time[i])
+        let p = &self.particles[i as usize];
+        p.pos + p.vel * (t - p.time)
     }
 
     /// Lower-wall position of `axis` at local time `t` [m].
@@ -659,15 +681,16 @@ impl<C: Calendar> EventEngine<C> {
     #[inline]
     pub(crate) fn advance(&mut self, i: u32, t: f64) {
         let k = i as usize;
-        self.pos[k] += self.vel[k] * (t - self.time[k]);
-        self.time[k] = t;
+        let p = &mut self.particles[k];
+        p.pos += p.vel * (t - p.time);
+        p.time = t;
     }
 
     /// Puts particle `i` into the cell of its position (wrapping it first).
     pub(crate) fn rebin(&mut self, i: u32) {
         let k = i as usize;
-        self.boundaries.wrap(&mut self.pos[k]);
-        let c = self.grid.coords_of(&self.pos[k]);
+        self.boundaries.wrap(&mut self.particles[k].pos);
+        let c = self.grid.coords_of(&self.particles[k].pos);
         let index = self.grid.index(c);
         self.grid.relocate(i, index);
     }
@@ -705,43 +728,32 @@ impl<C: Calendar> EventEngine<C> {
     /// `touch_due`); the exit is stored on its own, so that an exit needs
     /// only the new neighbours ([`Self::predict_new_touches`]).
     fn predict_all_hard(&mut self, i: u32, limit: f64, exit: bool) -> Result<(), Error> {
-        let mut found = std::mem::take(&mut self.scratch.neighbours);
-        found.clear();
-        match &self.shells {
-            Some(shells) => found.extend_from_slice(shells.neighbours(i)),
-            None => {
-                let cell = self.grid.cell_of[i as usize];
-                self.grid.for_each_neighbour_cell(cell, |c| {
-                    self.grid.for_each_in_cell(c, |j| {
-                        if j != i {
-                            found.push(j);
-                        }
+        let mut touches = std::mem::take(&mut self.scratch.touches);
+        touches.clear();
+        let mut best = (f64::INFINITY, NONE);
+        let mut checks = 0u64;
+        let own = self.particles[i as usize];
+        {
+            let mut visit = |j: u32| {
+                if j != i {
+                    checks += 1;
+                    self.free_touch(&own, j, limit, &mut best, &mut touches);
+                }
+            };
+            match &self.shells {
+                Some(shells) => shells.neighbours(i).iter().for_each(|&j| visit(j)),
+                None => {
+                    let cell = self.grid.cell_of[i as usize];
+                    self.grid.for_each_neighbour_cell(cell, |c| {
+                        self.grid.for_each_in_cell(c, &mut visit);
                     });
-                });
+                }
             }
         }
-        self.collecting = self.earliest_only;
-        self.best = None;
-        let mut result = Ok(());
-        for &j in &found {
-            result = self.predict_free_pair(i, j, limit);
-            if result.is_err() {
-                break;
-            }
-        }
-        self.scratch.neighbours = found;
-        if result.is_ok() {
-            result = self.predict_walls(i, limit);
-        }
-        self.collecting = false;
+        self.stats.pair_checks += checks;
+        let result = self.store_hard_touches(i, limit, best, &touches);
+        self.scratch.touches = touches;
         result?;
-        if self.earliest_only {
-            let best = self.best.take();
-            self.touch_due[i as usize] = best.map_or(f64::INFINITY, |e| e.time);
-            if let Some(event) = best {
-                self.push(event)?;
-            }
-        }
         if !exit {
             Ok(())
         } else if self.shells.is_some() {
@@ -751,29 +763,109 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
+    /// Hard mode, one candidate pair (free particles `own`, state at `now`,
+    /// and `j`): with `earliest_only` the touch replaces `best` (time [s],
+    /// partner) if it comes first (a tie goes to the lower partner id, the
+    /// order of [`Event`]); otherwise every touch up to `limit` is listed.
+    #[inline(always)]
+    fn free_touch(
+        &self,
+        own: &ParticleState,
+        j: u32,
+        limit: f64,
+        best: &mut (f64, u32),
+        touches: &mut Vec<(f64, u32)>,
+    ) {
+        let other = &self.particles[j as usize];
+        let rj = other.pos + other.vel * (self.now - other.time);
+        let d = self.boundaries.minimum_image(rj - own.pos);
+        let v = other.vel - own.vel;
+        let delay = self.touch_delay(&d, &v);
+        if delay.is_finite() {
+            let t = self.now + delay;
+            if t <= limit {
+                if !self.earliest_only {
+                    touches.push((t, j));
+                } else if t < best.0 || (t == best.0 && j < best.1) {
+                    *best = (t, j);
+                }
+            }
+        }
+    }
+
+    /// Stores what [`Self::free_touch`] found for `i`, with its wall
+    /// touches up to `limit`: every touch, or (`earliest_only`) the least
+    /// of the best pair touch and the walls (its time kept in `touch_due`).
+    fn store_hard_touches(
+        &mut self,
+        i: u32,
+        limit: f64,
+        best: (f64, u32),
+        touches: &[(f64, u32)],
+    ) -> Result<(), Error> {
+        let stamp = self.calendar.stamp(i);
+        if !self.earliest_only {
+            for &(t, j) in touches {
+                let event = Event::pair_touch(t, i, stamp, j, self.calendar.stamp(j));
+                self.push(event)?;
+            }
+            return self.predict_walls(i, limit);
+        }
+        self.best = (best.1 != NONE)
+            .then(|| Event::pair_touch(best.0, i, stamp, best.1, self.calendar.stamp(best.1)));
+        self.collecting = true;
+        let walls = self.predict_walls(i, limit);
+        self.collecting = false;
+        walls?;
+        let best = self.best.take();
+        self.touch_due[i as usize] = best.map_or(f64::INFINITY, |e| e.time);
+        match best {
+            Some(event) => self.push(event),
+            None => Ok(()),
+        }
+    }
+
     /// Hard mode: touches of `i` with the particles in `found` (new
     /// neighbours after an exit). With `earliest_only` the least is stored
     /// only if it comes before `i`'s stored touch: a later one is found
     /// again when that touch happens or is handed back.
     fn predict_new_touches(&mut self, i: u32, found: &[u32]) -> Result<(), Error> {
-        self.collecting = self.earliest_only;
-        self.best = None;
-        let mut result = Ok(());
+        let mut touches = std::mem::take(&mut self.scratch.touches);
+        touches.clear();
+        let mut best = (f64::INFINITY, NONE);
+        let mut checks = 0u64;
+        let own = self.particles[i as usize];
         for &j in found {
             if j != i {
-                result = self.predict_free_pair(i, j, f64::INFINITY);
-                if result.is_err() {
-                    break;
-                }
+                checks += 1;
+                self.free_touch(&own, j, f64::INFINITY, &mut best, &mut touches);
             }
         }
-        self.collecting = false;
-        result?;
-        if let Some(event) = self.best.take() {
-            if event.time < self.touch_due[i as usize] {
-                self.touch_due[i as usize] = event.time;
+        self.stats.pair_checks += checks;
+        let result = self.store_new_touches(i, best, &touches);
+        self.scratch.touches = touches;
+        result
+    }
+
+    /// Stores what [`Self::free_touch`] found among `i`'s new neighbours:
+    /// every touch, or (`earliest_only`) the best one if it precedes `i`'s
+    /// stored touch.
+    fn store_new_touches(
+        &mut self,
+        i: u32,
+        best: (f64, u32),
+        touches: &[(f64, u32)],
+    ) -> Result<(), Error> {
+        let stamp = self.calendar.stamp(i);
+        if !self.earliest_only {
+            for &(t, j) in touches {
+                let event = Event::pair_touch(t, i, stamp, j, self.calendar.stamp(j));
                 self.push(event)?;
             }
+        } else if best.1 != NONE && best.0 < self.touch_due[i as usize] {
+            self.touch_due[i as usize] = best.0;
+            let event = Event::pair_touch(best.0, i, stamp, best.1, self.calendar.stamp(best.1));
+            self.push(event)?;
         }
         Ok(())
     }
@@ -783,6 +875,9 @@ impl<C: Calendar> EventEngine<C> {
     /// ([`Self::for_each_image`]); ∞ if never.
     #[inline]
     fn touch_delay(&self, d: &Vec3, v: &Vec3) -> f64 {
+        if !self.any_small_axis {
+            return predict::pair_touch_time(d, v, self.sigma).unwrap_or(f64::INFINITY);
+        }
         let mut delay = f64::INFINITY;
         self.for_each_image(d, |d| {
             if let Some(x) = predict::pair_touch_time(d, v, self.sigma) {
@@ -790,28 +885,6 @@ impl<C: Calendar> EventEngine<C> {
             }
         });
         delay
-    }
-
-    /// Pair touch of free particles `i` (state at `now`) and `j`, owned by
-    /// `i`: [`Self::predict_pair`] without the cluster cases (hard mode).
-    #[inline]
-    fn predict_free_pair(&mut self, i: u32, j: u32, limit: f64) -> Result<(), Error> {
-        self.stats.pair_checks += 1;
-        let rj = self.position_at(j, self.now);
-        let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
-        let v = self.vel[j as usize] - self.vel[i as usize];
-        let delay = self.touch_delay(&d, &v);
-        if delay.is_finite() {
-            let t = self.now + delay;
-            // While collecting, a touch after the least so far is dropped
-            // before its stamps are read.
-            if t <= limit && !(self.collecting && self.best.is_some_and(|b| t > b.time)) {
-                let event =
-                    Event::pair_touch(t, i, self.calendar.stamp(i), j, self.calendar.stamp(j));
-                self.push(event)?;
-            }
-        }
-        Ok(())
     }
 
     /// Next shell exit of particle `i` (state at `now`).
@@ -822,8 +895,8 @@ impl<C: Calendar> EventEngine<C> {
         let k = i as usize;
         let offset = self
             .boundaries
-            .minimum_image(self.pos[k] - shells.centre[k]);
-        if let Some(delay) = shells.exit_delay(&offset, &self.vel[k]) {
+            .minimum_image(self.particles[k].pos - shells.centre[k]);
+        if let Some(delay) = shells.exit_delay(&offset, &self.particles[k].vel) {
             let event = Event::new(
                 self.now + delay,
                 EventKind::ShellExit,
@@ -842,7 +915,7 @@ impl<C: Calendar> EventEngine<C> {
         self.stats.shell_exits += 1;
         self.advance(i, self.now);
         self.rebin(i);
-        let position = self.pos[i as usize];
+        let position = self.particles[i as usize].pos;
         let mut added = std::mem::take(&mut self.scratch.neighbours);
         added.clear();
         if let Some(shells) = self.shells.as_mut() {
@@ -868,8 +941,8 @@ impl<C: Calendar> EventEngine<C> {
         }
         let now = self.now;
         let rj = self.position_at(j, now);
-        let d = self.boundaries.minimum_image(rj - self.pos[i as usize]);
-        let v = self.vel[j as usize] - self.vel[i as usize];
+        let d = self.boundaries.minimum_image(rj - self.particles[i as usize].pos);
+        let v = self.particles[j as usize].vel - self.particles[i as usize].vel;
         let (margin, quiet_end) = self.quiet_margin(j);
         if margin > 0.0 {
             // j is quiet: wake its cluster if i's line can come within reach
@@ -909,7 +982,7 @@ impl<C: Calendar> EventEngine<C> {
     /// images shifted by ±L and ±2L along that axis.
     #[inline]
     pub(crate) fn for_each_image(&self, d: &Vec3, mut f: impl FnMut(&Vec3)) {
-        if !self.small_axes.iter().any(|&s| s) {
+        if !self.any_small_axis {
             f(d);
             return;
         }
@@ -938,8 +1011,8 @@ impl<C: Calendar> EventEngine<C> {
             if self.boundaries.periodic[axis] {
                 continue;
             }
-            let x = self.pos[k][axis];
-            let v = self.vel[k][axis];
+            let x = self.particles[k].pos[axis];
+            let v = self.particles[k].vel[axis];
             let lower_id = (2 * axis) as u8;
             let upper_id = lower_id + 1;
             let piston = matches!(self.boundaries.piston, Some(p) if p.axis == axis);
@@ -993,7 +1066,7 @@ impl<C: Calendar> EventEngine<C> {
     fn predict_cell_exit(&mut self, i: u32) -> Result<(), Error> {
         let (lo, hi) = self.grid.bounds(self.grid.cell_of[i as usize]);
         let k = i as usize;
-        if let Some(exit) = predict::cell_exit(&self.pos[k], &self.vel[k], &lo, &hi) {
+        if let Some(exit) = predict::cell_exit(&self.particles[k].pos, &self.particles[k].vel, &lo, &hi) {
             let axis = usize::from(exit.axis);
             // A crossing that only re-enters the same cell (a single cell
             // along a walled axis) is not worth an event.
@@ -1198,31 +1271,48 @@ impl<C: Calendar> EventEngine<C> {
         if self.boundaries.periodic[axis] {
             let l = self.boundaries.lengths[axis];
             if step > 0 && to_coords[axis] == 0 {
-                self.pos[k][axis] -= l;
+                self.particles[k].pos[axis] -= l;
             } else if step < 0 && to_coords[axis] == self.grid.cells[axis] - 1 {
-                self.pos[k][axis] += l;
+                self.particles[k].pos[axis] += l;
             }
         }
         // Pin the coordinate onto the face it crossed, so round-off never
         // leaves it outside the cell it now belongs to.
         let to = self.grid.index(to_coords);
         let (lo, hi) = self.grid.bounds(to);
-        self.pos[k][axis] = if step > 0 { lo[axis] } else { hi[axis] };
+        self.particles[k].pos[axis] = if step > 0 { lo[axis] } else { hi[axis] };
         self.grid.remove(i);
         self.grid.insert(i, to);
+        if matches!(self.model, ContactModel::Hard) {
+            // Straight from the new layer's lists: no candidate list.
+            let mut touches = std::mem::take(&mut self.scratch.touches);
+            touches.clear();
+            let mut best = (f64::INFINITY, NONE);
+            let mut checks = 0u64;
+            let own = self.particles[i as usize];
+            self.grid.for_each_new_neighbour_cell(to, axis, step, |c| {
+                self.grid.for_each_in_cell(c, |j| {
+                    if j != i {
+                        checks += 1;
+                        self.free_touch(&own, j, f64::INFINITY, &mut best, &mut touches);
+                    }
+                });
+            });
+            self.stats.pair_checks += checks;
+            let result = self.store_new_touches(i, best, &touches);
+            self.scratch.touches = touches;
+            result?;
+            return self.predict_cell_exit(i);
+        }
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
         self.grid.for_each_new_neighbour_cell(to, axis, step, |c| {
             self.grid.for_each_in_cell(c, |j| found.push(j));
         });
-        let result = if matches!(self.model, ContactModel::Hard) {
-            self.predict_new_touches(i, &found)
-        } else {
-            found
-                .iter()
-                .filter(|&&j| j != i)
-                .try_for_each(|&j| self.predict_pair(i, j, f64::INFINITY))
-        };
+        let result = found
+            .iter()
+            .filter(|&&j| j != i)
+            .try_for_each(|&j| self.predict_pair(i, j, f64::INFINITY));
         self.scratch.neighbours = found;
         result?;
         self.predict_cell_exit(i)
@@ -1233,7 +1323,7 @@ impl<C: Calendar> EventEngine<C> {
         let ri = self.position_at(i, t);
         let rj = self.position_at(j, t);
         let d = self.boundaries.minimum_image(rj - ri);
-        let v = self.vel[j as usize] - self.vel[i as usize];
+        let v = self.particles[j as usize].vel - self.particles[i as usize].vel;
         let approach = d.dot(&v);
         if approach.is_nan() || approach >= 0.0 {
             self.stats.rejected += 1;
@@ -1256,8 +1346,8 @@ impl<C: Calendar> EventEngine<C> {
                 self.advance(i, t);
                 self.advance(j, t);
                 let dv = d * (approach / d.norm_squared());
-                self.vel[i as usize] += dv;
-                self.vel[j as usize] -= dv;
+                self.particles[i as usize].vel += dv;
+                self.particles[j as usize].vel -= dv;
                 // r₁₂·Δp₂ = −m (r₁₂·v₁₂) > 0.
                 self.virial -= self.constants.mass * approach;
                 self.records.push(ContactRecord {
@@ -1308,7 +1398,7 @@ impl<C: Calendar> EventEngine<C> {
         } else {
             0.0
         };
-        let v = self.vel[i as usize][axis] - wall_speed;
+        let v = self.particles[i as usize].vel[axis] - wall_speed;
         // Approaching: towards −axis for the lower wall, +axis for the upper.
         let approaching = if lower { v < 0.0 } else { v > 0.0 };
         if !approaching {
@@ -1340,8 +1430,8 @@ impl<C: Calendar> EventEngine<C> {
                 self.advance(i, t);
                 let k = i as usize;
                 let new = wall_speed - v;
-                let dv = new + wall_speed - self.vel[k][axis];
-                self.vel[k][axis] += dv;
+                let dv = new + wall_speed - self.particles[k].vel[axis];
+                self.particles[k].vel[axis] += dv;
                 self.wall_impulse[usize::from(wall)] -= self.constants.mass * dv;
                 self.records.push(ContactRecord {
                     start: self.time(),
@@ -1414,8 +1504,8 @@ impl<C: Calendar> EventEngine<C> {
         self.calendar
             .rebase(offset)
             .map_err(|e| Error::Internal(format!("re-basing the calendar failed: {e}")))?;
-        for t in &mut self.time {
-            *t -= offset;
+        for p in &mut self.particles {
+            p.time -= offset;
         }
         for t in &mut self.touch_due {
             *t -= offset;
@@ -1461,7 +1551,7 @@ impl<C: Calendar> EventEngine<C> {
             constants: self.constants,
             boundaries: self.boundaries.clone(),
             positions,
-            velocities: self.vel.clone(),
+            velocities: self.particles.iter().map(|p| p.vel).collect(),
             time: self.time(),
         }
     }
@@ -1546,15 +1636,15 @@ impl<C: Calendar> EventEngine<C> {
     /// habit 13), naming the first bad particle and the time.
     pub fn check_finite(&self) -> Result<(), Error> {
         for i in 0..self.len() {
-            let ok = self.pos[i].iter().all(|x| x.is_finite())
-                && self.vel[i].iter().all(|x| x.is_finite())
-                && self.time[i].is_finite();
+            let ok = self.particles[i].pos.iter().all(|x| x.is_finite())
+                && self.particles[i].vel.iter().all(|x| x.is_finite())
+                && self.particles[i].time.is_finite();
             if !ok {
                 return Err(Error::Internal(format!(
                     "non-finite state of particle {i} at t = {:.9e} s: position {:?}, velocity {:?}",
                     self.time(),
-                    self.pos[i],
-                    self.vel[i]
+                    self.particles[i].pos,
+                    self.particles[i].vel
                 )));
             }
         }

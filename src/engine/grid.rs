@@ -184,34 +184,58 @@ impl Grid {
         Some(out)
     }
 
+    /// The distinct coordinates within one cell of coordinate `c` along
+    /// `axis`, in the order c − 1, c, c + 1 (wrapped on a periodic axis,
+    /// dropped past a wall; a periodic axis of 2 cells gives c, then the
+    /// other one; an axis of 1 cell gives c alone).
+    #[inline]
+    fn axis_neighbours(&self, axis: usize, c: usize) -> ([usize; 3], usize) {
+        let m = self.cells[axis];
+        let periodic = self.periodic[axis];
+        match m {
+            1 => ([0; 3], 1),
+            2 if periodic => ([c, 1 - c, 0], 2),
+            _ => {
+                let mut out = [0; 3];
+                let mut n = 0;
+                if c > 0 {
+                    out[0] = c - 1;
+                    n = 1;
+                } else if periodic {
+                    out[0] = m - 1;
+                    n = 1;
+                }
+                out[n] = c;
+                n += 1;
+                if c + 1 < m {
+                    out[n] = c + 1;
+                    n += 1;
+                } else if periodic {
+                    out[n] = 0;
+                    n += 1;
+                }
+                (out, n)
+            }
+        }
+    }
+
     /// Calls `f` for every distinct cell in the 3×3×3 block around `index`
-    /// (each once, also when a periodic axis has fewer than 3 cells).
+    /// (each once, also when a periodic axis has fewer than 3 cells), x
+    /// outermost, z innermost, each axis in the order of
+    /// [`Self::axis_neighbours`].
     #[inline]
     pub fn for_each_neighbour_cell(&self, index: u32, mut f: impl FnMut(u32)) {
         let c = self.coords(index);
-        let range = |a: usize| -> ([i64; 3], usize) {
-            match self.cells[a] {
-                1 => ([0, 0, 0], 1),
-                2 if self.periodic[a] => ([0, 1, 0], 2),
-                _ => ([-1, 0, 1], 3),
-            }
-        };
-        let (rx, nx) = range(0);
-        let (ry, ny) = range(1);
-        let (rz, nz) = range(2);
-        for &dx in &rx[..nx] {
-            let Some(cx) = self.shifted(c, 0, dx) else {
-                continue;
-            };
-            for &dy in &ry[..ny] {
-                let Some(cy) = self.shifted(cx, 1, dy) else {
-                    continue;
-                };
-                for &dz in &rz[..nz] {
-                    let Some(cz) = self.shifted(cy, 2, dz) else {
-                        continue;
-                    };
-                    f(self.index(cz));
+        let (xs, nx) = self.axis_neighbours(0, c[0]);
+        let (ys, ny) = self.axis_neighbours(1, c[1]);
+        let (zs, nz) = self.axis_neighbours(2, c[2]);
+        let (sy, sz) = (self.cells[1], self.cells[2]);
+        for &x in &xs[..nx] {
+            let bx = x * sy;
+            for &y in &ys[..ny] {
+                let by = (bx + y) * sz;
+                for &z in &zs[..nz] {
+                    f((by + z) as u32);
                 }
             }
         }
@@ -242,24 +266,14 @@ impl Grid {
             1 => (0, 2),
             _ => (0, 1),
         };
-        let range = |a: usize| -> ([i64; 3], usize) {
-            match self.cells[a] {
-                1 => ([0, 0, 0], 1),
-                2 if self.periodic[a] => ([0, 1, 0], 2),
-                _ => ([-1, 0, 1], 3),
-            }
-        };
-        let (r1, n1) = range(a1);
-        let (r2, n2) = range(a2);
-        for &d1 in &r1[..n1] {
-            let Some(c1) = self.shifted(layer, a1, d1) else {
-                continue;
-            };
-            for &d2 in &r2[..n2] {
-                let Some(c2) = self.shifted(c1, a2, d2) else {
-                    continue;
-                };
-                f(self.index(c2));
+        let (r1, n1) = self.axis_neighbours(a1, layer[a1]);
+        let (r2, n2) = self.axis_neighbours(a2, layer[a2]);
+        let mut cell = layer;
+        for &k1 in &r1[..n1] {
+            cell[a1] = k1;
+            for &k2 in &r2[..n2] {
+                cell[a2] = k2;
+                f(self.index(cell));
             }
         }
     }
@@ -305,6 +319,92 @@ mod tests {
                 sorted.dedup();
                 assert_eq!(sorted.len(), seen.len(), "duplicates around {index}");
                 assert!(seen.contains(&index));
+            }
+        }
+    }
+
+    /// Brute force: every cell whose coordinates are each within one cell
+    /// (periodic distance on periodic axes), in x-major, then y, then z
+    /// order of the shifts −1, 0, +1.
+    fn block_by_brute_force(g: &Grid, index: u32) -> Vec<u32> {
+        let c = g.coords(index);
+        let mut out = Vec::new();
+        let shifts = |a: usize| -> Vec<usize> {
+            let m = g.cells[a] as i64;
+            let mut v: Vec<usize> = Vec::new();
+            for d in -1i64..=1 {
+                let k = c[a] as i64 + d;
+                let k = if g.periodic[a] {
+                    k.rem_euclid(m)
+                } else if (0..m).contains(&k) {
+                    k
+                } else {
+                    continue;
+                };
+                if !v.contains(&(k as usize)) {
+                    v.push(k as usize);
+                }
+            }
+            v
+        };
+        for x in shifts(0) {
+            for y in shifts(1) {
+                for z in shifts(2) {
+                    out.push(g.index([x, y, z]));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn neighbour_block_matches_brute_force() {
+        for (l, periodic) in [
+            ([1.5, 2.5, 3.5], [true; 3]),
+            ([2.5, 1.5, 6.5], [true, false, true]),
+            ([5.5, 4.5, 2.5], [false; 3]),
+            ([7.5, 3.5, 1.5], [false, true, true]),
+        ] {
+            let g = Grid::new(&boundaries(l, periodic), 100_000, 1.0);
+            for index in 0..g.len() as u32 {
+                let mut block = Vec::new();
+                g.for_each_neighbour_cell(index, |c| block.push(c));
+                let mut expected = block_by_brute_force(&g, index);
+                // The 2-cell periodic axis lists c first, then the other.
+                let mut sorted_block = block.clone();
+                sorted_block.sort_unstable();
+                expected.sort_unstable();
+                assert_eq!(sorted_block, expected, "block of {index} in {l:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn new_layer_is_the_block_difference() {
+        for periodic in [[true; 3], [false, true, false]] {
+            let g = Grid::new(&boundaries([6.5, 5.5, 4.5], periodic), 100_000, 1.0);
+            for from in 0..g.len() as u32 {
+                for axis in 0..3 {
+                    for step in [-1i64, 1] {
+                        let Some(to) = g.shifted(g.coords(from), axis, step) else {
+                            continue;
+                        };
+                        let to = g.index(to);
+                        let mut old = Vec::new();
+                        g.for_each_neighbour_cell(from, |c| old.push(c));
+                        let mut layer = Vec::new();
+                        g.for_each_new_neighbour_cell(to, axis, step, |c| layer.push(c));
+                        let mut expected = Vec::new();
+                        g.for_each_neighbour_cell(to, |c| {
+                            if !old.contains(&c) {
+                                expected.push(c);
+                            }
+                        });
+                        layer.sort_unstable();
+                        expected.sort_unstable();
+                        assert_eq!(layer, expected, "{from} -> {to} along {axis}");
+                    }
+                }
             }
         }
     }

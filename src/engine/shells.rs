@@ -290,7 +290,8 @@ mod tests {
     #[test]
     fn exit_delay_reaches_the_shell() {
         let b = periodic(10.0);
-        let grid = Grid::new(&b, 1, 1.6);
+        let mut grid = Grid::new(&b, 1, 1.6);
+        grid.insert(0, grid.index(grid.coords_of(&Vec3::zeros())));
         let shells = Shells::new(&b, &grid, &[Vec3::zeros()], 1.0, 0.3);
         for (offset, v) in [
             (Vec3::zeros(), Vec3::new(1.0, 2.0, -0.5)),
