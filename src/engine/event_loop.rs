@@ -742,12 +742,9 @@ impl<C: Calendar> EventEngine<C> {
             };
             match &self.shells {
                 Some(shells) => shells.neighbours(i).iter().for_each(|&j| visit(j)),
-                None => {
-                    let cell = self.grid.cell_of[i as usize];
-                    self.grid.for_each_neighbour_cell(cell, |c| {
-                        self.grid.for_each_in_cell(c, &mut visit);
-                    });
-                }
+                None => self
+                    .grid
+                    .for_each_in_block(self.grid.cell_of[i as usize], visit),
             }
         }
         self.stats.pair_checks += checks;
@@ -941,7 +938,9 @@ impl<C: Calendar> EventEngine<C> {
         }
         let now = self.now;
         let rj = self.position_at(j, now);
-        let d = self.boundaries.minimum_image(rj - self.particles[i as usize].pos);
+        let d = self
+            .boundaries
+            .minimum_image(rj - self.particles[i as usize].pos);
         let v = self.particles[j as usize].vel - self.particles[i as usize].vel;
         let (margin, quiet_end) = self.quiet_margin(j);
         if margin > 0.0 {
@@ -1066,7 +1065,9 @@ impl<C: Calendar> EventEngine<C> {
     fn predict_cell_exit(&mut self, i: u32) -> Result<(), Error> {
         let (lo, hi) = self.grid.bounds(self.grid.cell_of[i as usize]);
         let k = i as usize;
-        if let Some(exit) = predict::cell_exit(&self.particles[k].pos, &self.particles[k].vel, &lo, &hi) {
+        if let Some(exit) =
+            predict::cell_exit(&self.particles[k].pos, &self.particles[k].vel, &lo, &hi)
+        {
             let axis = usize::from(exit.axis);
             // A crossing that only re-enters the same cell (a single cell
             // along a walled axis) is not worth an event.
@@ -1290,13 +1291,11 @@ impl<C: Calendar> EventEngine<C> {
             let mut best = (f64::INFINITY, NONE);
             let mut checks = 0u64;
             let own = self.particles[i as usize];
-            self.grid.for_each_new_neighbour_cell(to, axis, step, |c| {
-                self.grid.for_each_in_cell(c, |j| {
-                    if j != i {
-                        checks += 1;
-                        self.free_touch(&own, j, f64::INFINITY, &mut best, &mut touches);
-                    }
-                });
+            self.grid.for_each_in_new_layer(to, axis, step, |j| {
+                if j != i {
+                    checks += 1;
+                    self.free_touch(&own, j, f64::INFINITY, &mut best, &mut touches);
+                }
             });
             self.stats.pair_checks += checks;
             let result = self.store_new_touches(i, best, &touches);

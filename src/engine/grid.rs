@@ -33,6 +33,13 @@ pub struct Grid {
     prev: Vec<u32>,
     /// Cell of each particle.
     pub cell_of: Vec<u32>,
+    /// Index offsets of the 27 cells of the block around a cell that is at
+    /// least one cell away from every grid face (no wrapping, no walls), in
+    /// the order of [`Self::for_each_neighbour_cell`].
+    block_offsets: [i64; 27],
+    /// Index offsets of the new 3×3 layer after a move along axis a in
+    /// direction ±1 (entry 2a for −1, 2a + 1 for +1), for such a cell.
+    layer_offsets: [[i64; 9]; 6],
 }
 
 impl Grid {
@@ -44,6 +51,39 @@ impl Grid {
         let cells: [usize; 3] =
             std::array::from_fn(|a| ((l[a] / width_floor).floor() as usize).max(1));
         let width = std::array::from_fn(|a| l[a] / cells[a] as f64);
+        let stride = [(cells[1] * cells[2]) as i64, cells[2] as i64, 1];
+        let offset = |d: [i64; 3]| d[0] * stride[0] + d[1] * stride[1] + d[2] * stride[2];
+        let mut block_offsets = [0; 27];
+        let mut k = 0;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    block_offsets[k] = offset([dx, dy, dz]);
+                    k += 1;
+                }
+            }
+        }
+        let mut layer_offsets = [[0; 9]; 6];
+        for axis in 0..3 {
+            let (a1, a2) = match axis {
+                0 => (1, 2),
+                1 => (0, 2),
+                _ => (0, 1),
+            };
+            for (s, step) in [-1i64, 1].into_iter().enumerate() {
+                let mut k = 0;
+                for d1 in -1..=1 {
+                    for d2 in -1..=1 {
+                        let mut d = [0; 3];
+                        d[axis] = step;
+                        d[a1] = d1;
+                        d[a2] = d2;
+                        layer_offsets[2 * axis + s][k] = offset(d);
+                        k += 1;
+                    }
+                }
+            }
+        }
         Self {
             cells,
             width,
@@ -52,6 +92,50 @@ impl Grid {
             next: vec![NONE; n],
             prev: vec![NONE; n],
             cell_of: vec![NONE; n],
+            block_offsets,
+            layer_offsets,
+        }
+    }
+
+    /// Whether cell coordinates `c` are at least one cell away from every
+    /// grid face (the fixed offsets then address the block).
+    #[inline]
+    fn interior(&self, c: [usize; 3]) -> bool {
+        (0..3).all(|a| c[a] >= 1 && c[a] + 2 <= self.cells[a])
+    }
+
+    /// Calls `f` for every particle in the 3×3×3 block of cells around
+    /// `index` (cells in the order of [`Self::for_each_neighbour_cell`]).
+    #[inline]
+    pub fn for_each_in_block(&self, index: u32, mut f: impl FnMut(u32)) {
+        let c = self.coords(index);
+        if self.interior(c) {
+            let base = i64::from(index);
+            for &o in &self.block_offsets {
+                self.for_each_in_cell((base + o) as u32, &mut f);
+            }
+        } else {
+            self.for_each_neighbour_cell(index, |cell| self.for_each_in_cell(cell, &mut f));
+        }
+    }
+
+    /// Calls `f` for every particle in the new layer of cells after a move
+    /// into cell `to` along `axis` in direction `step` (±1), the cells of
+    /// [`Self::for_each_new_neighbour_cell`].
+    #[inline]
+    pub fn for_each_in_new_layer(&self, to: u32, axis: usize, step: i64, mut f: impl FnMut(u32)) {
+        let c = self.coords(to);
+        if self.cells[axis] >= 4 && self.interior(c) {
+            // `to` is one cell inside every face, so the layer one cell
+            // further along `axis` needs no wrapping either.
+            let base = i64::from(to);
+            for &o in &self.layer_offsets[2 * axis + usize::from(step > 0)] {
+                self.for_each_in_cell((base + o) as u32, &mut f);
+            }
+        } else {
+            self.for_each_new_neighbour_cell(to, axis, step, |cell| {
+                self.for_each_in_cell(cell, &mut f)
+            });
         }
     }
 
@@ -279,7 +363,7 @@ impl Grid {
     }
 
     /// Calls `f` for every particle in cell `index`.
-    #[inline]
+    #[inline(always)]
     pub fn for_each_in_cell(&self, index: u32, mut f: impl FnMut(u32)) {
         let mut j = self.head[index as usize];
         while j != NONE {
@@ -403,6 +487,34 @@ mod tests {
                         layer.sort_unstable();
                         expected.sort_unstable();
                         assert_eq!(layer, expected, "{from} -> {to} along {axis}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fast_walks_visit_the_cells_of_the_general_ones() {
+        // One particle in every cell, so a walk's particles name its cells.
+        for periodic in [[true; 3], [false, true, false]] {
+            let b = boundaries([6.5, 5.5, 4.5], periodic);
+            let mut g = Grid::new(&b, 6 * 5 * 4, 1.0);
+            for cell in 0..g.len() as u32 {
+                g.insert(cell, cell);
+            }
+            for index in 0..g.len() as u32 {
+                let mut fast = Vec::new();
+                g.for_each_in_block(index, |p| fast.push(p));
+                let mut general = Vec::new();
+                g.for_each_neighbour_cell(index, |c| general.push(c));
+                assert_eq!(fast, general, "block of {index}");
+                for axis in 0..3 {
+                    for step in [-1i64, 1] {
+                        let mut fast = Vec::new();
+                        g.for_each_in_new_layer(index, axis, step, |p| fast.push(p));
+                        let mut general = Vec::new();
+                        g.for_each_new_neighbour_cell(index, axis, step, |c| general.push(c));
+                        assert_eq!(fast, general, "layer of {index}, axis {axis}, step {step}");
                     }
                 }
             }

@@ -35,34 +35,44 @@ pub struct CellExit {
 /// ever. In the new cell the face ahead is a whole cell away, so the next
 /// crossing is at a positive delay; a particle reflected right at the face
 /// leaves back through it at t = 0, once, which is also correct.
+#[inline]
 pub fn cell_exit(position: &Vec3, velocity: &Vec3, lower: &Vec3, upper: &Vec3) -> Option<CellExit> {
-    let mut earliest: Option<CellExit> = None;
-    for axis in 0..3 {
-        let (x, v, lo, hi) = (position[axis], velocity[axis], lower[axis], upper[axis]);
-        if !(x.is_finite() && v.is_finite() && lo.is_finite() && hi.is_finite() && lo < hi) {
-            return None;
-        }
-        let (face, side) = if v > 0.0 {
-            (hi, Side::High)
-        } else if v < 0.0 {
-            (lo, Side::Low)
-        } else {
+    // Plain arrays and no per-axis `Option`: this runs at every crossing
+    // and every collision of hard mode.
+    let (x, v): ([f64; 3], [f64; 3]) = ((*position).into(), (*velocity).into());
+    let (lo, hi): ([f64; 3], [f64; 3]) = ((*lower).into(), (*upper).into());
+    let mut valid = true;
+    for a in 0..3 {
+        valid &= x[a].is_finite() & v[a].is_finite() & lo[a].is_finite() & hi[a].is_finite();
+        valid &= lo[a] < hi[a];
+    }
+    if !valid {
+        return None;
+    }
+    let mut time = f64::INFINITY;
+    let mut axis = u8::MAX;
+    let mut side = Side::Low;
+    for a in 0..3 {
+        if v[a] == 0.0 {
             continue;
+        }
+        let (face, s) = if v[a] > 0.0 {
+            (hi[a], Side::High)
+        } else {
+            (lo[a], Side::Low)
         };
-        let delay = (face - x) / v;
+        let delay = (face - x[a]) / v[a];
         if !delay.is_finite() {
             continue;
         }
-        let time = if delay > 0.0 { delay } else { 0.0 };
-        if earliest.is_none_or(|best| time < best.time) {
-            earliest = Some(CellExit {
-                time,
-                axis: axis as u8,
-                side,
-            });
+        let t = if delay > 0.0 { delay } else { 0.0 };
+        if axis == u8::MAX || t < time {
+            time = t;
+            axis = a as u8;
+            side = s;
         }
     }
-    earliest
+    (axis != u8::MAX).then_some(CellExit { time, axis, side })
 }
 
 #[cfg(test)]
