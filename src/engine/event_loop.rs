@@ -298,6 +298,11 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) small_axes: [bool; 3],
     /// Whether any of `small_axes` is set.
     any_small_axis: bool,
+    /// Half the box length on periodic axes, ∞ on walled ones [m]
+    /// ([`Self::nearest_image`]).
+    image_half: [f64; 3],
+    /// (2R)² [m²].
+    sigma_squared: f64,
     /// The event being processed (after a run: a stop at its end time).
     /// A quiet plan's sub-step counts as done once its cluster-step event
     /// would sort before this one (`cluster::QuietPlan`).
@@ -410,6 +415,13 @@ impl<C: Calendar> EventEngine<C> {
             .piston
             .map_or(0.0, |p| p.speed * system.time);
         let radius = system.constants.radius;
+        let image_half = std::array::from_fn(|a| {
+            if system.boundaries.periodic[a] {
+                0.5 * system.boundaries.lengths[a]
+            } else {
+                f64::INFINITY
+            }
+        });
         let mut engine = Self {
             constants: system.constants,
             boundaries: system.boundaries,
@@ -452,6 +464,8 @@ impl<C: Calendar> EventEngine<C> {
             quiet_plans: true,
             small_axes: [false; 3],
             any_small_axis: false,
+            image_half,
+            sigma_squared: sigma * sigma,
             horizon: Event::system(0.0, EventKind::Stop),
             lazy_pending: 0,
             exact_rebase: false,
@@ -775,9 +789,13 @@ impl<C: Calendar> EventEngine<C> {
     ) {
         let other = &self.particles[j as usize];
         let rj = other.pos + other.vel * (self.now - other.time);
-        let d = self.boundaries.minimum_image(rj - own.pos);
+        let d = self.nearest_image(rj - own.pos);
         let v = other.vel - own.vel;
-        let delay = self.touch_delay(&d, &v);
+        let delay = if self.any_small_axis {
+            self.touch_delay(&d, &v)
+        } else {
+            predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
+        };
         if delay.is_finite() {
             let t = self.now + delay;
             if t <= limit {
@@ -865,6 +883,25 @@ impl<C: Calendar> EventEngine<C> {
             self.push(event)?;
         }
         Ok(())
+    }
+
+    /// [`Boundaries::minimum_image`] of `d` [m], bit for bit, without
+    /// reading the periodic flags (walled axes have an infinite half
+    /// length).
+    #[inline(always)]
+    fn nearest_image(&self, mut d: Vec3) -> Vec3 {
+        for a in 0..3 {
+            let (x, h) = (d[a], self.image_half[a]);
+            if x > h || x < -h {
+                let l = self.boundaries.lengths[a];
+                d[a] = if x.abs() < 1.5 * l {
+                    x - l.copysign(x)
+                } else {
+                    x - l * (x / l).round()
+                };
+            }
+        }
+        d
     }
 
     /// Delay [s] until the lines at minimum-imaged separation `d` [m] and
@@ -1714,6 +1751,45 @@ mod tests {
             assert!(touches > 1000, "enough touches to matter: {touches}");
             assert_eq!(touches, touches_minima, "{model:?} nu {nu}");
             assert!(lazy == minima, "{model:?} nu {nu}: trajectories differ");
+        }
+    }
+
+    /// The engine's nearest image is `Boundaries::minimum_image` bit for
+    /// bit, on periodic and walled axes, near ±L/2, ±1.5 L and beyond.
+    #[test]
+    fn nearest_image_is_the_minimum_image() {
+        let text = "version = 1\n[box]\nn_particles = 64\nvolume_fraction = 0.1\nboundary = [\"periodic\", \"walls\", \"periodic\"]\n[initial]\nseed = 3";
+        let scene = Scene::from_toml_str(text, "image.toml", &[]).unwrap();
+        let d = Derived::new(&scene);
+        let system = crate::init::initial_state(&scene, &d, "image.toml").unwrap();
+        let engine: EventEngine = EventEngine::new(system, ContactModel::Hard).unwrap();
+        let l = engine.boundaries.lengths[0];
+        let h = 0.5 * l;
+        let xs = [
+            0.0,
+            -0.0,
+            0.3 * l,
+            h,
+            -h,
+            h.next_up(),
+            (-h).next_down(),
+            1.49 * l,
+            -1.49 * l,
+            1.5 * l,
+            -1.5 * l,
+            3.7 * l,
+            -5.2 * l,
+            f64::NAN,
+        ];
+        for &x in &xs {
+            for &y in &xs {
+                let v = Vec3::new(x, y, -x);
+                let a = engine.nearest_image(v);
+                let b = engine.boundaries.minimum_image(v);
+                for k in 0..3 {
+                    assert_eq!(a[k].to_bits(), b[k].to_bits(), "{v:?} axis {k}");
+                }
+            }
         }
     }
 }

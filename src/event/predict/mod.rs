@@ -40,7 +40,7 @@ pub mod wall;
 
 pub use cell::{CellExit, cell_exit};
 pub use image::minimum_image;
-pub use pair::{pair_touch_time, separation_time};
+pub use pair::{pair_touch_time, separation_time, touch_time_squared};
 pub use wall::{piston_touch_time, wall_touch_time};
 
 /// Which side of a plane (or which face of a cell) along one axis.

@@ -46,11 +46,27 @@ pub fn pair_touch_time(
     if !(touch_distance.is_finite() && touch_distance > 0.0) {
         return None;
     }
+    touch_time_squared(
+        relative_position,
+        relative_velocity,
+        touch_distance * touch_distance,
+    )
+}
+
+/// [`pair_touch_time`] with the squared touch distance σ² [m²] given and
+/// not checked (the caller's constant), for the engine's hot loop; the
+/// same result bit for bit.
+#[inline(always)]
+pub fn touch_time_squared(
+    relative_position: &Vec3,
+    relative_velocity: &Vec3,
+    touch_distance_squared: f64,
+) -> Option<f64> {
     let approach = relative_position.dot(relative_velocity);
     if approach.is_nan() || approach >= 0.0 {
         return None;
     }
-    let gap = relative_position.dot(relative_position) - touch_distance * touch_distance;
+    let gap = relative_position.dot(relative_position) - touch_distance_squared;
     if !gap.is_finite() {
         return None;
     }
