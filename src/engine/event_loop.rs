@@ -303,6 +303,10 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     image_half: [f64; 3],
     /// (2R)² [m²].
     sigma_squared: f64,
+    /// Hard mode with cells: pairs within one interior block of the grid
+    /// need no minimum image (`Grid::unwrapped_blocks`, and no periodic
+    /// axis with fewer than 4 cells, where several images are tried).
+    direct_blocks: bool,
     /// The event being processed (after a run: a stop at its end time).
     /// A quiet plan's sub-step counts as done once its cluster-step event
     /// would sort before this one (`cluster::QuietPlan`).
@@ -466,6 +470,7 @@ impl<C: Calendar> EventEngine<C> {
             any_small_axis: false,
             image_half,
             sigma_squared: sigma * sigma,
+            direct_blocks: false,
             horizon: Event::system(0.0, EventKind::Stop),
             lazy_pending: 0,
             exact_rebase: false,
@@ -485,6 +490,7 @@ impl<C: Calendar> EventEngine<C> {
             engine.shells.is_none() && engine.boundaries.periodic[a] && engine.grid.cells[a] < 4
         });
         engine.any_small_axis = engine.small_axes.iter().any(|&s| s);
+        engine.direct_blocks = !engine.any_small_axis && engine.grid.unwrapped_blocks();
         for i in 0..n as u32 {
             engine.predict_all(i, f64::INFINITY)?;
         }
@@ -747,18 +753,28 @@ impl<C: Calendar> EventEngine<C> {
         let mut best = (f64::INFINITY, NONE);
         let mut checks = 0u64;
         let own = self.particles[i as usize];
-        {
-            let mut visit = |j: u32| {
-                if j != i {
+        match &self.shells {
+            Some(shells) => {
+                for &j in shells.neighbours(i) {
                     checks += 1;
-                    self.free_touch(&own, j, limit, &mut best, &mut touches);
+                    self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
                 }
-            };
-            match &self.shells {
-                Some(shells) => shells.neighbours(i).iter().for_each(|&j| visit(j)),
-                None => self
-                    .grid
-                    .for_each_in_block(self.grid.cell_of[i as usize], visit),
+            }
+            None => {
+                // The common interior case needs no minimum image
+                // (`direct_blocks`).
+                let direct = self.direct_blocks;
+                self.grid
+                    .for_each_in_block_split(self.grid.cell_of[i as usize], |j, interior| {
+                        if j != i {
+                            checks += 1;
+                            if direct && interior {
+                                self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
+                            } else {
+                                self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                            }
+                        }
+                    });
             }
         }
         self.stats.pair_checks += checks;
@@ -778,8 +794,10 @@ impl<C: Calendar> EventEngine<C> {
     /// and `j`): with `earliest_only` the touch replaces `best` (time [s],
     /// partner) if it comes first (a tie goes to the lower partner id, the
     /// order of [`Event`]); otherwise every touch up to `limit` is listed.
+    /// `IMAGE`: take the nearest image of the separation (false only where
+    /// the plain separation is known to be it, `direct_blocks`).
     #[inline(always)]
-    fn free_touch(
+    fn free_touch<const IMAGE: bool>(
         &self,
         own: &ParticleState,
         j: u32,
@@ -789,7 +807,11 @@ impl<C: Calendar> EventEngine<C> {
     ) {
         let other = &self.particles[j as usize];
         let rj = other.pos + other.vel * (self.now - other.time);
-        let d = self.nearest_image(rj - own.pos);
+        let d = if IMAGE {
+            self.nearest_image(rj - own.pos)
+        } else {
+            rj - own.pos
+        };
         let v = other.vel - own.vel;
         let delay = if self.any_small_axis {
             self.touch_delay(&d, &v)
@@ -853,7 +875,7 @@ impl<C: Calendar> EventEngine<C> {
         for &j in found {
             if j != i {
                 checks += 1;
-                self.free_touch(&own, j, f64::INFINITY, &mut best, &mut touches);
+                self.free_touch::<true>(&own, j, f64::INFINITY, &mut best, &mut touches);
             }
         }
         self.stats.pair_checks += checks;
@@ -1328,12 +1350,19 @@ impl<C: Calendar> EventEngine<C> {
             let mut best = (f64::INFINITY, NONE);
             let mut checks = 0u64;
             let own = self.particles[i as usize];
-            self.grid.for_each_in_new_layer(to, axis, step, |j| {
-                if j != i {
-                    checks += 1;
-                    self.free_touch(&own, j, f64::INFINITY, &mut best, &mut touches);
-                }
-            });
+            let direct = self.direct_blocks;
+            self.grid
+                .for_each_in_new_layer_split(to, axis, step, |j, interior| {
+                    if j != i {
+                        checks += 1;
+                        let limit = f64::INFINITY;
+                        if direct && interior {
+                            self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
+                        } else {
+                            self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                        }
+                    }
+                });
             self.stats.pair_checks += checks;
             let result = self.store_new_touches(i, best, &touches);
             self.scratch.touches = touches;
@@ -1790,6 +1819,39 @@ mod tests {
                     assert_eq!(a[k].to_bits(), b[k].to_bits(), "{v:?} axis {k}");
                 }
             }
+        }
+    }
+
+    /// Pairs inside an interior block skip the minimum image
+    /// (`direct_blocks`): the trajectory is the one with the image taken
+    /// everywhere, bit for bit (cells, both storages).
+    #[test]
+    fn direct_blocks_change_nothing() {
+        for (nu, earliest_only) in [(0.1, false), (0.3, true)] {
+            let text = format!(
+                "version = 1\n[box]\nn_particles = 2000\nvolume_fraction = {nu}\n[initial]\nseed = 9"
+            );
+            let scene = Scene::from_toml_str(&text, "direct.toml", &[]).unwrap();
+            let d = Derived::new(&scene);
+            let system = crate::init::initial_state(&scene, &d, "direct.toml").unwrap();
+            let scheme = HardScheme {
+                shell_skin: None,
+                earliest_only,
+            };
+            let bits = |direct: bool| {
+                let mut engine: EventEngine =
+                    EventEngine::with_scheme(system.clone(), ContactModel::Hard, scheme).unwrap();
+                assert!(engine.direct_blocks, "the box has enough cells");
+                engine.direct_blocks = direct;
+                engine.run_pair_touches(20_000).unwrap();
+                let s = engine.snapshot();
+                s.positions
+                    .iter()
+                    .chain(&s.velocities)
+                    .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                    .collect::<Vec<u64>>()
+            };
+            assert!(bits(true) == bits(false), "nu {nu}: trajectories differ");
         }
     }
 }

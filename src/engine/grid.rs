@@ -108,15 +108,35 @@ impl Grid {
     /// `index` (cells in the order of [`Self::for_each_neighbour_cell`]).
     #[inline]
     pub fn for_each_in_block(&self, index: u32, mut f: impl FnMut(u32)) {
+        self.for_each_in_block_split(index, |j, _| f(j));
+    }
+
+    /// [`Self::for_each_in_block`] telling `f` whether the block is one
+    /// cell inside every face (no cell of it wraps, see
+    /// [`Self::unwrapped_blocks`]); the flag is a constant in each of the
+    /// two loops, so an inlined `f` can branch on it for free.
+    #[inline]
+    pub fn for_each_in_block_split(&self, index: u32, mut f: impl FnMut(u32, bool)) {
         let c = self.coords(index);
         if self.interior(c) {
             let base = i64::from(index);
             for &o in &self.block_offsets {
-                self.for_each_in_cell((base + o) as u32, &mut f);
+                self.for_each_in_cell((base + o) as u32, |j| f(j, true));
             }
         } else {
-            self.for_each_neighbour_cell(index, |cell| self.for_each_in_cell(cell, &mut f));
+            self.for_each_neighbour_cell(index, |cell| {
+                self.for_each_in_cell(cell, |j| f(j, false))
+            });
         }
+    }
+
+    /// Whether two particles in one interior block ([`Self::interior`]) are
+    /// always closer than half the box length along every periodic axis,
+    /// so that their plain separation is the minimum image: true with at
+    /// least 5 cells on every periodic axis (they are at most 2 cell widths
+    /// ≤ 0.4 L apart, counting positions up to their cell faces).
+    pub fn unwrapped_blocks(&self) -> bool {
+        (0..3).all(|a| !self.periodic[a] || self.cells[a] >= 5)
     }
 
     /// Calls `f` for every particle in the new layer of cells after a move
@@ -124,17 +144,30 @@ impl Grid {
     /// [`Self::for_each_new_neighbour_cell`].
     #[inline]
     pub fn for_each_in_new_layer(&self, to: u32, axis: usize, step: i64, mut f: impl FnMut(u32)) {
+        self.for_each_in_new_layer_split(to, axis, step, |j, _| f(j));
+    }
+
+    /// [`Self::for_each_in_new_layer`] telling `f` whether `to` is one cell
+    /// inside every face (its block, the layer included, does not wrap).
+    #[inline]
+    pub fn for_each_in_new_layer_split(
+        &self,
+        to: u32,
+        axis: usize,
+        step: i64,
+        mut f: impl FnMut(u32, bool),
+    ) {
         let c = self.coords(to);
         if self.cells[axis] >= 4 && self.interior(c) {
             // `to` is one cell inside every face, so the layer one cell
             // further along `axis` needs no wrapping either.
             let base = i64::from(to);
             for &o in &self.layer_offsets[2 * axis + usize::from(step > 0)] {
-                self.for_each_in_cell((base + o) as u32, &mut f);
+                self.for_each_in_cell((base + o) as u32, |j| f(j, true));
             }
         } else {
             self.for_each_new_neighbour_cell(to, axis, step, |cell| {
-                self.for_each_in_cell(cell, &mut f)
+                self.for_each_in_cell(cell, |j| f(j, false))
             });
         }
     }
