@@ -145,19 +145,30 @@ pub trait Calendar {
 
 /// Checks `event` against `counters` before it is stored: finite time,
 /// known particles, current stamps.
+#[inline]
 pub(crate) fn check(event: &Event, counters: &[Stamp]) -> Result<(), CalendarError> {
     if !event.time.is_finite() {
         return Err(CalendarError::NonFiniteTime { time: event.time });
     }
-    let owner = event.particle.map(|particle| (particle, event.stamp));
-    for (particle, stamp) in owner.into_iter().chain(event.kind.partner()) {
+    // Straight-line code for the (at most two) stamps: this runs at every
+    // push of the engine's hot loop.
+    #[inline(always)]
+    fn current(
+        counters: &[Stamp],
+        particle: ParticleId,
+        stamp: Stamp,
+    ) -> Result<(), CalendarError> {
         match counters.get(particle as usize) {
-            None => return Err(CalendarError::UnknownParticle { particle }),
-            Some(&current) if current != stamp => {
-                return Err(CalendarError::StaleStamp { particle });
-            }
-            Some(_) => {}
+            None => Err(CalendarError::UnknownParticle { particle }),
+            Some(&now) if now != stamp => Err(CalendarError::StaleStamp { particle }),
+            Some(_) => Ok(()),
         }
+    }
+    if let Some(particle) = event.particle {
+        current(counters, particle, event.stamp)?;
+    }
+    if let Some((partner, stamp)) = event.kind.partner() {
+        current(counters, partner, stamp)?;
     }
     Ok(())
 }
