@@ -35,44 +35,47 @@ pub struct CellExit {
 /// ever. In the new cell the face ahead is a whole cell away, so the next
 /// crossing is at a positive delay; a particle reflected right at the face
 /// leaves back through it at t = 0, once, which is also correct.
-#[inline]
+#[inline(always)]
 pub fn cell_exit(position: &Vec3, velocity: &Vec3, lower: &Vec3, upper: &Vec3) -> Option<CellExit> {
-    // Plain arrays and no per-axis `Option`: this runs at every crossing
+    // Unrolled over the axes with plain values: this runs at every crossing
     // and every collision of hard mode.
-    let (x, v): ([f64; 3], [f64; 3]) = ((*position).into(), (*velocity).into());
-    let (lo, hi): ([f64; 3], [f64; 3]) = ((*lower).into(), (*upper).into());
-    let mut valid = true;
-    for a in 0..3 {
-        valid &= x[a].is_finite() & v[a].is_finite() & lo[a].is_finite() & hi[a].is_finite();
-        valid &= lo[a] < hi[a];
-    }
-    if !valid {
+    let ok = |a: usize| {
+        position[a].is_finite()
+            & velocity[a].is_finite()
+            & lower[a].is_finite()
+            & upper[a].is_finite()
+            & (lower[a] < upper[a])
+    };
+    if !(ok(0) & ok(1) & ok(2)) {
         return None;
     }
-    let mut time = f64::INFINITY;
-    let mut axis = u8::MAX;
-    let mut side = Side::Low;
-    for a in 0..3 {
-        if v[a] == 0.0 {
-            continue;
-        }
-        let (face, s) = if v[a] > 0.0 {
-            (hi[a], Side::High)
+    // Delay through the face ahead on axis `a` (∞ at rest or for a
+    // non-finite quotient), clamped at 0.
+    let ahead = |a: usize| -> (f64, Side) {
+        let (x, v) = (position[a], velocity[a]);
+        let (face, side) = if v > 0.0 {
+            (upper[a], Side::High)
         } else {
-            (lo[a], Side::Low)
+            (lower[a], Side::Low)
         };
-        let delay = (face - x[a]) / v[a];
-        if !delay.is_finite() {
-            continue;
+        let delay = (face - x) / v;
+        if v == 0.0 || !delay.is_finite() {
+            (f64::INFINITY, side)
+        } else if delay > 0.0 {
+            (delay, side)
+        } else {
+            (0.0, side)
         }
-        let t = if delay > 0.0 { delay } else { 0.0 };
-        if axis == u8::MAX || t < time {
-            time = t;
-            axis = a as u8;
-            side = s;
+    };
+    let (mut time, mut side) = ahead(0);
+    let mut axis = 0u8;
+    for a in 1..3 {
+        let (t, s) = ahead(a);
+        if t < time {
+            (time, side, axis) = (t, s, a as u8);
         }
     }
-    (axis != u8::MAX).then_some(CellExit { time, axis, side })
+    time.is_finite().then_some(CellExit { time, axis, side })
 }
 
 #[cfg(test)]
