@@ -119,14 +119,41 @@ impl Grid {
     pub fn for_each_in_block_split(&self, index: u32, mut f: impl FnMut(u32, bool)) {
         let c = self.coords(index);
         if self.interior(c) {
-            let base = i64::from(index);
-            for &o in &self.block_offsets {
-                self.for_each_in_cell((base + o) as u32, |j| f(j, true));
-            }
+            self.walk_cells(index, &self.block_offsets, |j| f(j, true));
         } else {
             self.for_each_neighbour_cell(index, |cell| {
                 self.for_each_in_cell(cell, |j| f(j, false))
             });
+        }
+    }
+
+    /// Calls `f` for every particle of the cells `index + offsets[k]`, in
+    /// the order of `offsets`. The heads are read first into a bit mask of
+    /// the occupied cells (a fixed-count loop without branches), so that
+    /// only occupied cells cost a data-dependent branch: in a gas most
+    /// cells are empty (81 % at ν = 0.1), and a branch per cell on its
+    /// head was the engine's most mispredicted one.
+    #[inline(always)]
+    fn walk_cells<const K: usize>(&self, index: u32, offsets: &[i64; K], mut f: impl FnMut(u32)) {
+        let base = i64::from(index);
+        let mut heads = [NONE; K];
+        let mut occupied = 0u32;
+        for (k, &o) in offsets.iter().enumerate() {
+            let h = self.head[(base + o) as usize];
+            heads[k] = h;
+            occupied |= u32::from(h != NONE) << k;
+        }
+        while occupied != 0 {
+            let k = occupied.trailing_zeros() as usize;
+            occupied &= occupied - 1;
+            let mut j = heads[k];
+            loop {
+                f(j);
+                j = self.next[j as usize];
+                if j == NONE {
+                    break;
+                }
+            }
         }
     }
 
@@ -161,10 +188,8 @@ impl Grid {
         if self.cells[axis] >= 4 && self.interior(c) {
             // `to` is one cell inside every face, so the layer one cell
             // further along `axis` needs no wrapping either.
-            let base = i64::from(to);
-            for &o in &self.layer_offsets[2 * axis + usize::from(step > 0)] {
-                self.for_each_in_cell((base + o) as u32, |j| f(j, true));
-            }
+            let offsets = &self.layer_offsets[2 * axis + usize::from(step > 0)];
+            self.walk_cells(to, offsets, |j| f(j, true));
         } else {
             self.for_each_new_neighbour_cell(to, axis, step, |cell| {
                 self.for_each_in_cell(cell, |j| f(j, false))
