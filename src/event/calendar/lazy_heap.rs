@@ -304,9 +304,20 @@ impl LazyHeap {
         if first >= n {
             return None;
         }
-        let end = (first + ARITY).min(n);
+        if first + ARITY <= n {
+            // A full node: a two-round tournament whose winners are picked
+            // by index arithmetic, not branches (which child wins is data,
+            // unpredictable); equal times fall back to the full order inside
+            // `less`, a branch almost never taken. Same winner as the scan
+            // below (the first least child).
+            let nodes = &self.nodes[first..first + ARITY];
+            let a = usize::from(self.less(nodes[1], nodes[0]));
+            let b = 2 + usize::from(self.less(nodes[3], nodes[2]));
+            let best = if self.less(nodes[b], nodes[a]) { b } else { a };
+            return Some(first + best);
+        }
         let mut best = first;
-        for c in first + 1..end {
+        for c in first + 1..n {
             if self.less(self.nodes[c], self.nodes[best]) {
                 best = c;
             }
