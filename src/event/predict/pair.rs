@@ -62,24 +62,20 @@ pub fn touch_time_squared(
     relative_velocity: &Vec3,
     touch_distance_squared: f64,
 ) -> Option<f64> {
+    // Everything is computed and the cases are told apart by one combined
+    // test at the end, without a branch per case: whether a neighbour
+    // approaches, and whether the lines meet, is data the branch predictor
+    // cannot guess (half the candidates recede). The cases are those of
+    // `pair_touch_time`'s docs: an approaching pair at or inside σ (gap ≤ 0)
+    // has a non-negative discriminant and resolves now.
     let approach = relative_position.dot(relative_velocity);
-    if approach.is_nan() || approach >= 0.0 {
-        return None;
-    }
     let gap = relative_position.dot(relative_position) - touch_distance_squared;
-    if !gap.is_finite() {
-        return None;
-    }
-    if gap <= 0.0 {
-        return Some(0.0);
-    }
     let speed_squared = relative_velocity.dot(relative_velocity);
     let discriminant = approach * approach - speed_squared * gap;
-    if discriminant.is_nan() || discriminant < 0.0 {
-        return None;
-    }
-    let time = gap / (-approach + discriminant.sqrt());
-    time.is_finite().then_some(time)
+    let time = gap / (-approach + discriminant.max(0.0).sqrt());
+    let time = if gap <= 0.0 { 0.0 } else { time };
+    let touch = (approach < 0.0) & gap.is_finite() & (discriminant >= 0.0) & time.is_finite();
+    touch.then_some(time)
 }
 
 /// Delay t ≥ 0 [s] after which two spheres on straight lines stay at
