@@ -1,6 +1,7 @@
 //! The event-driven engine shared by `hard` and `hybrid` modes.
 //!
-//! State per particle (struct of arrays): position and velocity at the
+//! State per particle (one 64-byte `ParticleState` record, plus the cluster
+//! index and contact links beside it): position and velocity at the
 //! particle's own local time, the local time, and the cluster it belongs to
 //! (or none: a free particle). A free particle is touched only at its own
 //! events (lazy update). A cluster member is stored at its cluster's last
@@ -326,8 +327,9 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     /// is handed back and its owner re-predicts (`stats.handed_back`).
     /// Needs a calendar with owner-only invalidation.
     pub(crate) earliest_only: bool,
-    /// While a hard-mode particle predicts under `earliest_only`: pushes
-    /// keep the least event in `best` instead of storing it.
+    /// While a hard-mode particle's wall touches are predicted under
+    /// `earliest_only`: pushes keep the least event in `best` (which starts
+    /// as the best pair touch) instead of storing it.
     collecting: bool,
     best: Option<Event>,
     /// Hard mode, `earliest_only`: time of each particle's stored touch
@@ -469,7 +471,13 @@ impl<C: Calendar> EventEngine<C> {
             small_axes: [false; 3],
             any_small_axis: false,
             image_half,
-            sigma_squared: sigma * sigma,
+            // An invalid radius gives no touch at all, as
+            // `predict::pair_touch_time` does (NaN gap).
+            sigma_squared: if sigma.is_finite() && sigma > 0.0 {
+                sigma * sigma
+            } else {
+                f64::NAN
+            },
             direct_blocks: false,
             horizon: Event::system(0.0, EventKind::Stop),
             lazy_pending: 0,
@@ -745,8 +753,9 @@ impl<C: Calendar> EventEngine<C> {
     /// touches with the listed neighbours (shells) or the 27-cell block and
     /// walls, then (`exit`) the shell exit or cell crossing. With
     /// `earliest_only` only the least touch is stored (its time kept in
-    /// `touch_due`); the exit is stored on its own, so that an exit needs
-    /// only the new neighbours ([`Self::predict_new_touches`]).
+    /// `touch_due`); the exit is stored on its own, so that a shell exit
+    /// ([`Self::predict_new_touches`]) or a cell crossing (its new layer,
+    /// in [`Self::cell_crossing`]) needs only the new neighbours.
     fn predict_all_hard(&mut self, i: u32, limit: f64, exit: bool) -> Result<(), Error> {
         let mut touches = std::mem::take(&mut self.scratch.touches);
         touches.clear();

@@ -135,6 +135,7 @@ impl Grid {
     /// head was the engine's most mispredicted one.
     #[inline(always)]
     fn walk_cells<const K: usize>(&self, index: u32, offsets: &[i64; K], mut f: impl FnMut(u32)) {
+        const { assert!(K <= 32, "one bit per cell in a u32") };
         let base = i64::from(index);
         let mut heads = [NONE; K];
         let mut occupied = 0u32;
@@ -333,6 +334,7 @@ impl Grid {
     #[inline]
     fn axis_neighbours(&self, axis: usize, c: usize) -> ([usize; 3], usize) {
         let m = self.cells[axis];
+        debug_assert!(c < m, "cell coordinate {c} outside {m} cells");
         let periodic = self.periodic[axis];
         match m {
             1 => ([0; 3], 1),
@@ -362,6 +364,7 @@ impl Grid {
     }
 
     /// Calls `f` for every distinct cell in the 3×3×3 block around `index`
+    /// (a valid cell index: `index < self.len()`, else a panic or nonsense)
     /// (each once, also when a periodic axis has fewer than 3 cells), x
     /// outermost, z innermost, each axis in the order of
     /// [`Self::axis_neighbours`].
@@ -556,22 +559,31 @@ mod tests {
         // One particle in every cell, so a walk's particles name its cells.
         for periodic in [[true; 3], [false, true, false]] {
             let b = boundaries([6.5, 5.5, 4.5], periodic);
-            let mut g = Grid::new(&b, 6 * 5 * 4, 1.0);
-            for cell in 0..g.len() as u32 {
-                g.insert(cell, cell);
+            // Cells with none, one or two particles (ids tell the cells
+            // apart: particle p sits in cell p mod 120), so that the
+            // walks must skip empty cells and follow the lists.
+            let mut g = Grid::new(&b, 2 * 6 * 5 * 4, 1.0);
+            for p in 0..g.len() as u32 * 2 {
+                let cell = p % g.len() as u32;
+                if cell % 3 != 0 && !(p >= g.len() as u32 && cell % 2 == 0) {
+                    g.insert(p, cell);
+                }
             }
             for index in 0..g.len() as u32 {
                 let mut fast = Vec::new();
                 g.for_each_in_block(index, |p| fast.push(p));
                 let mut general = Vec::new();
-                g.for_each_neighbour_cell(index, |c| general.push(c));
+                g.for_each_neighbour_cell(index, |c| g.for_each_in_cell(c, |p| general.push(p)));
+                assert!(!general.is_empty());
                 assert_eq!(fast, general, "block of {index}");
                 for axis in 0..3 {
                     for step in [-1i64, 1] {
                         let mut fast = Vec::new();
                         g.for_each_in_new_layer(index, axis, step, |p| fast.push(p));
                         let mut general = Vec::new();
-                        g.for_each_new_neighbour_cell(index, axis, step, |c| general.push(c));
+                        g.for_each_new_neighbour_cell(index, axis, step, |c| {
+                            g.for_each_in_cell(c, |p| general.push(p))
+                        });
                         assert_eq!(fast, general, "layer of {index}, axis {axis}, step {step}");
                     }
                 }

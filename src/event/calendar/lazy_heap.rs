@@ -107,6 +107,8 @@ impl Tiers {
 /// Children per heap node: four 16-byte nodes fill one 64-byte cache line,
 /// so a sift touches about half the lines of a binary heap.
 const ARITY: usize = 4;
+// `least_child`'s tournament is written for four children.
+const _: () = assert!(ARITY == 4);
 
 /// A heap node: the event's time as an integer key ordered like
 /// [`f64::total_cmp`], and its slot in the slab.

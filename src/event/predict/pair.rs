@@ -67,14 +67,16 @@ pub fn touch_time_squared(
     // approaches, and whether the lines meet, is data the branch predictor
     // cannot guess (half the candidates recede). The cases are those of
     // `pair_touch_time`'s docs: an approaching pair at or inside σ (gap ≤ 0)
-    // has a non-negative discriminant and resolves now.
+    // resolves now whatever the discriminant (which is NaN for a speed
+    // whose square overflows while gap = 0).
     let approach = relative_position.dot(relative_velocity);
     let gap = relative_position.dot(relative_position) - touch_distance_squared;
     let speed_squared = relative_velocity.dot(relative_velocity);
     let discriminant = approach * approach - speed_squared * gap;
     let time = gap / (-approach + discriminant.max(0.0).sqrt());
     let time = if gap <= 0.0 { 0.0 } else { time };
-    let touch = (approach < 0.0) & gap.is_finite() & (discriminant >= 0.0) & time.is_finite();
+    let meets = (gap <= 0.0) | ((discriminant >= 0.0) & time.is_finite());
+    let touch = (approach < 0.0) & gap.is_finite() & meets;
     touch.then_some(time)
 }
 
@@ -286,5 +288,19 @@ mod tests {
             pair_touch_time(&r, &v, SIGMA).map(f64::to_bits),
             pair_touch_time(&-r, &-v, SIGMA).map(f64::to_bits)
         );
+    }
+
+    /// At the touch distance, approaching with a speed whose square
+    /// overflows: the touch is now (the discriminant is ∞ · 0 = NaN, which
+    /// must not matter), as `pair_touch_time` always said.
+    #[test]
+    fn touching_with_an_overflowing_speed_resolves_now() {
+        let d = Vec3::new(1.0, 0.0, 0.0);
+        for v in [
+            Vec3::new(-1e155, 1e155, 0.0),
+            Vec3::new(f64::NEG_INFINITY, 0.0, 0.0),
+        ] {
+            assert_eq!(pair_touch_time(&d, &v, 1.0), Some(0.0), "{v:?}");
+        }
     }
 }
