@@ -67,16 +67,17 @@ pub fn touch_time_squared(
     // approaches, and whether the lines meet, is data the branch predictor
     // cannot guess (half the candidates recede). The cases are those of
     // `pair_touch_time`'s docs: an approaching pair at or inside σ (gap ≤ 0)
-    // resolves now whatever the discriminant (which is NaN for a speed
-    // whose square overflows while gap = 0).
+    // has a non-negative discriminant and resolves now.
     let approach = relative_position.dot(relative_velocity);
     let gap = relative_position.dot(relative_position) - touch_distance_squared;
     let speed_squared = relative_velocity.dot(relative_velocity);
-    let discriminant = approach * approach - speed_squared * gap;
+    // At gap = 0 the product is dropped (∞ · 0 would be NaN); elsewhere the
+    // same discriminant, and for finite input b² − a·0 = b² anyway.
+    let product = if gap == 0.0 { 0.0 } else { speed_squared * gap };
+    let discriminant = approach * approach - product;
     let time = gap / (-approach + discriminant.max(0.0).sqrt());
     let time = if gap <= 0.0 { 0.0 } else { time };
-    let meets = (gap <= 0.0) | ((discriminant >= 0.0) & time.is_finite());
-    let touch = (approach < 0.0) & gap.is_finite() & meets;
+    let touch = (approach < 0.0) & gap.is_finite() & (discriminant >= 0.0) & time.is_finite();
     touch.then_some(time)
 }
 
