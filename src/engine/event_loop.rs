@@ -849,16 +849,11 @@ impl<C: Calendar> EventEngine<C> {
         best: (f64, u32),
         touches: &[(f64, u32)],
     ) -> Result<(), Error> {
-        let stamp = self.calendar.stamp(i);
         if !self.earliest_only {
-            for &(t, j) in touches {
-                let event = Event::pair_touch(t, i, stamp, j, self.calendar.stamp(j));
-                self.push(event)?;
-            }
+            self.push_pair_touches(i, touches)?;
             return self.predict_walls(i, limit);
         }
-        self.best = (best.1 != NONE)
-            .then(|| Event::pair_touch(best.0, i, stamp, best.1, self.calendar.stamp(best.1)));
+        self.best = (best.1 != NONE).then(|| self.pair_event(i, best));
         self.collecting = true;
         let walls = self.predict_walls(i, limit);
         self.collecting = false;
@@ -869,6 +864,21 @@ impl<C: Calendar> EventEngine<C> {
             Some(event) => self.push(event),
             None => Ok(()),
         }
+    }
+
+    /// The pair-touch event of `i` with `touch` = (time [s], partner),
+    /// stamped now.
+    #[inline]
+    fn pair_event(&self, i: u32, (t, j): (f64, u32)) -> Event {
+        Event::pair_touch(t, i, self.calendar.stamp(i), j, self.calendar.stamp(j))
+    }
+
+    /// Stores every touch [`Self::free_touch`] listed for `i`.
+    fn push_pair_touches(&mut self, i: u32, touches: &[(f64, u32)]) -> Result<(), Error> {
+        for &touch in touches {
+            self.push(self.pair_event(i, touch))?;
+        }
+        Ok(())
     }
 
     /// Hard mode: touches of `i` with the particles in `found` (new
@@ -902,16 +912,11 @@ impl<C: Calendar> EventEngine<C> {
         best: (f64, u32),
         touches: &[(f64, u32)],
     ) -> Result<(), Error> {
-        let stamp = self.calendar.stamp(i);
         if !self.earliest_only {
-            for &(t, j) in touches {
-                let event = Event::pair_touch(t, i, stamp, j, self.calendar.stamp(j));
-                self.push(event)?;
-            }
+            self.push_pair_touches(i, touches)?;
         } else if best.1 != NONE && best.0 < self.touch_due[i as usize] {
             self.touch_due[i as usize] = best.0;
-            let event = Event::pair_touch(best.0, i, stamp, best.1, self.calendar.stamp(best.1));
-            self.push(event)?;
+            self.push(self.pair_event(i, best))?;
         }
         Ok(())
     }
