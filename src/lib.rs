@@ -27,6 +27,7 @@ pub mod neighbour;
 pub mod observe;
 pub mod plot;
 pub mod quadrature;
+pub mod scatter;
 pub mod scene;
 pub mod system;
 pub mod theory;
