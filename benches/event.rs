@@ -12,7 +12,9 @@
 //!   two t_f for hard mode, whose iterations are otherwise too short),
 //!   and the throughput is counted in particle·t_f, so `elem/s` is the
 //!   inverse of the cost per particle per mean free time. The cost per
-//!   contact and the hybrid/hard ratio are printed at the end.
+//!   contact and the hybrid/hard ratio are printed at the end. The hybrid
+//!   runs twice: isolated pairs resolved (`hybrid_nsub50`) and taken by
+//!   their exact outcome (`hybrid_exact`, `engine.binary = "exact"`).
 //!
 //! Seeded scenes (seed 11), flat sampling, 10 samples: the whole bench takes
 //! a few minutes. Run:
@@ -140,10 +142,17 @@ fn hard(c: &mut Criterion) -> Vec<String> {
     lines
 }
 
-fn hybrid_case(c: &mut Criterion, t_star: f64, model: ContactModel, tally: &mut Tally) {
+fn hybrid_case(
+    c: &mut Criterion,
+    t_star: f64,
+    model: ContactModel,
+    exact: bool,
+    tally: &mut Tally,
+) {
     let (derived, system) = scene(0.1, "hybrid", t_star);
     let t_f = derived.mean_free_time;
     let mut engine: EventEngine = EventEngine::new(system, model).expect("engine");
+    engine.set_exact_pairs(exact).expect("engine");
     let span = match model {
         ContactModel::Hard => HARD_SPAN,
         ContactModel::Hybrid { .. } => HYBRID_SPAN,
@@ -152,6 +161,7 @@ fn hybrid_case(c: &mut Criterion, t_star: f64, model: ContactModel, tally: &mut 
     drop(engine.take_records());
     let name = match model {
         ContactModel::Hard => "hard",
+        ContactModel::Hybrid { .. } if exact => "hybrid_exact",
         ContactModel::Hybrid { .. } => "hybrid_nsub50",
     };
     let mut group = c.benchmark_group(format!("hybrid/T*={t_star:e}"));
@@ -188,8 +198,22 @@ fn hybrid(c: &mut Criterion) -> Vec<String> {
     for t_star in [1e-8, 1e-4] {
         let mut hard = Tally::default();
         let mut soft = Tally::default();
-        hybrid_case(c, t_star, ContactModel::Hard, &mut hard);
-        hybrid_case(c, t_star, ContactModel::Hybrid { substeps: 50 }, &mut soft);
+        let mut exact = Tally::default();
+        hybrid_case(c, t_star, ContactModel::Hard, false, &mut hard);
+        hybrid_case(
+            c,
+            t_star,
+            ContactModel::Hybrid { substeps: 50 },
+            false,
+            &mut soft,
+        );
+        hybrid_case(
+            c,
+            t_star,
+            ContactModel::Hybrid { substeps: 50 },
+            true,
+            &mut exact,
+        );
         let per_tf = |t: &Tally| t.cpu_seconds / t.particle_free_times * 1e9;
         let per_contact = |t: &Tally| t.cpu_seconds / t.contacts as f64 * 1e6;
         lines.push(format!(
@@ -204,6 +228,14 @@ fn hybrid(c: &mut Criterion) -> Vec<String> {
             per_contact(&soft) / per_contact(&hard),
             hard.cpu_seconds / hard.seconds,
             soft.cpu_seconds / soft.seconds,
+        ));
+        lines.push(format!(
+            "nu = 0.1, T* = {t_star:e}, engine.binary = \"exact\": {:.0} ns per particle per t_f, \
+             {:.2} µs per contact; exact / hard = {:.2} (per t_f); on-CPU {:.2}",
+            per_tf(&exact),
+            per_contact(&exact),
+            per_tf(&exact) / per_tf(&hard),
+            exact.cpu_seconds / exact.seconds,
         ));
     }
     lines

@@ -152,6 +152,8 @@ fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
         quiet_clusters: b.quiet_clusters - a.quiet_clusters,
         quiet_steps: b.quiet_steps - a.quiet_steps,
         quiet_woken: b.quiet_woken - a.quiet_woken,
+        exact_contacts: b.exact_contacts - a.exact_contacts,
+        exact_demoted: b.exact_demoted - a.exact_demoted,
         loop_seconds: b.loop_seconds - a.loop_seconds,
     }
 }

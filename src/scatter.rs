@@ -140,7 +140,8 @@ impl Scatterer {
             self.sigma,
         );
         let mut d = (vn2 / self.c).powf(0.4);
-        if vt2 == 0.0 || !(d > 0.0) {
+        let positive = d > 0.0;
+        if vt2 == 0.0 || !positive {
             return d;
         }
         for _ in 0..200 {
@@ -217,7 +218,8 @@ impl Scatterer {
     /// its relative state when it ends. `None` unless the pair approaches.
     pub fn collide(&self, separation: &Vec3, velocity: &Vec3) -> Option<(Orbit, Vec3, Vec3)> {
         let (plane, vn, vt) = Self::plane(separation, velocity);
-        if !(vn > 0.0) || !vt.is_finite() {
+        let approaching = vn > 0.0;
+        if !approaching || !vt.is_finite() {
             return None;
         }
         let orbit = self.orbit(vn, vt);

@@ -206,6 +206,19 @@ impl Mode {
     }
 }
 
+/// How the hybrid treats a binary contact that nothing else can reach.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Binary {
+    /// Resolved in kick-drift-kick sub-steps like every contact (default).
+    #[default]
+    Resolved,
+    /// By its exact outcome (central-force scattering in the Hertz
+    /// potential, `scatter`), when no third body or wall can reach the
+    /// pair during the contact; otherwise resolved (`engine::exact`).
+    Exact,
+}
+
 /// The `[engine]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -215,6 +228,8 @@ pub struct Engine {
     /// Hybrid: per-contact sub-step dt = t_c(v_n) / substeps [–], at least
     /// [`MIN_SUBSTEPS`]. Default 50.
     pub substeps: u32,
+    /// Hybrid: isolated binary contacts `"resolved"` (default) or `"exact"`.
+    pub binary: Binary,
     /// DEM: dt = t_c(v_ref) / dem_steps_per_contact [–]. Default 50.
     pub dem_steps_per_contact: u32,
     /// v_ref [m/s] for the DEM step (default: Eq. 23 mean impact speed at the
@@ -231,6 +246,7 @@ impl Default for Engine {
         Self {
             mode: Mode::Hybrid,
             substeps: 50,
+            binary: Binary::Resolved,
             dem_steps_per_contact: 50,
             reference_speed: None,
             dt: None,
@@ -595,6 +611,15 @@ impl Scene {
                     "must be at least {MIN_SUBSTEPS}, got {} (a contact resolved in fewer \
                      sub-steps is not elastic: e = 2.13 at 2, 1.058 at 3, 1.0105 at 5)",
                     e.substeps
+                ),
+            );
+        }
+        if e.binary == Binary::Exact && e.mode != Mode::Hybrid {
+            return err(
+                "engine.binary",
+                format!(
+                    "\"exact\" applies to mode = \"hybrid\" only, the mode is \"{}\"",
+                    e.mode.name()
                 ),
             );
         }

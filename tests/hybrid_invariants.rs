@@ -7,7 +7,9 @@
 //!   per-contact error that scales like n_sub⁻², the order the KDK scheme
 //!   guarantees; binary contacts do better, n_sub^-3.5);
 //! * no overlap between free particles at the end (r ≥ 2R (1 − 1e-9));
-//! * the same input run twice gives the same state bit for bit.
+//! * the same input run twice gives the same state bit for bit;
+//! * each case runs with isolated pairs resolved or taken by their exact
+//!   outcome (`engine.binary = "exact"`; drawn at random).
 //!
 //! Two placements: `wrapping` fills the whole small box, so pairs meet
 //! through the periodic faces; it exposes the minimum-image bug of
@@ -73,9 +75,10 @@ struct Run {
     elastic: f64,
 }
 
-fn run(start: &System, substeps: u32, t_run: f64) -> Run {
+fn run(start: &System, substeps: u32, exact: bool, t_run: f64) -> Run {
     let tc = constants().pair.duration(V_MAX);
     let mut engine = hybrid(start.clone(), substeps);
+    engine.set_exact_pairs(exact).expect("hybrid engine");
     let quiet = run_until_quiet(&mut engine, t_run, 0.25 * tc, t_run + 8.0 * tc);
     engine.check_finite().expect("finite");
     Run {
@@ -101,11 +104,16 @@ fn energy_bound(contacts: usize, substeps: u32) -> f64 {
 const V_MAX: f64 = 2.0;
 
 /// The checks of the module docs on one random system.
-fn check_invariants(start: &System, substeps: u32, t_run: f64) -> Result<(), TestCaseError> {
+fn check_invariants(
+    start: &System,
+    substeps: u32,
+    exact: bool,
+    t_run: f64,
+) -> Result<(), TestCaseError> {
     let n = start.len();
     let e0 = start.kinetic_energy();
     let p0: Vec3 = start.velocities.iter().sum();
-    let a = run(start, substeps, t_run);
+    let a = run(start, substeps, exact, t_run);
     let p1: Vec3 = a.final_state.velocities.iter().sum();
     let dp = momentum_error(p0, p1, V_MAX);
     prop_assert!(dp <= 1e-12 * n as f64, "momentum error {dp:.3e} (n = {n})");
@@ -125,7 +133,7 @@ fn check_invariants(start: &System, substeps: u32, t_run: f64) -> Result<(), Tes
         );
     }
     // Determinism: the same input, a second engine, the same bits.
-    let b = run(start, substeps, t_run);
+    let b = run(start, substeps, exact, t_run);
     prop_assert_eq!(&a.final_state.positions, &b.final_state.positions);
     prop_assert_eq!(&a.final_state.velocities, &b.final_state.velocities);
     prop_assert_eq!(a.records, b.records);
@@ -149,9 +157,10 @@ proptest! {
         seed in any::<u64>(),
         substeps in 20u32..=100,
         side in 3.0f64..6.0,
+        exact in any::<bool>(),
     ) {
         let start = random_system(n, 40.0, side, V_MAX, seed);
-        check_invariants(&start, substeps, central_run_time())?;
+        check_invariants(&start, substeps, exact, central_run_time())?;
     }
 }
 
@@ -164,10 +173,11 @@ proptest! {
         seed in any::<u64>(),
         substeps in 20u32..=100,
         side in 3.0f64..6.0,
+        exact in any::<bool>(),
     ) {
         let start = random_system(n, side, side, V_MAX, seed);
         let t_run = 2.0 * start.boundaries.lengths[0] / V_MAX;
-        check_invariants(&start, substeps, t_run)?;
+        check_invariants(&start, substeps, exact, t_run)?;
     }
 }
 
@@ -178,7 +188,7 @@ fn energy_error_shrinks_with_substeps_on_a_fixed_random_system() {
     let e0 = start.kinetic_energy();
     let mut points = Vec::new();
     for substeps in [25u32, 50, 100, 200] {
-        let a = run(&start, substeps, central_run_time());
+        let a = run(&start, substeps, false, central_run_time());
         assert!(a.quiet, "not quiet at n = {substeps}");
         let de = (a.final_state.kinetic_energy() - e0) / e0;
         eprintln!(
@@ -209,5 +219,5 @@ fn two_particles_in_a_one_cell_box() {
         15887191539124020243,
     );
     let t_run = 2.0 * start.boundaries.lengths[0] / V_MAX;
-    check_invariants(&start, 20, t_run).unwrap();
+    check_invariants(&start, 20, false, t_run).unwrap();
 }

@@ -192,7 +192,7 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    fn new_cluster(&mut self, first: u32, second: Option<u32>) -> u32 {
+    pub(crate) fn new_cluster(&mut self, first: u32, second: Option<u32>) -> u32 {
         let mut cluster = self.empty_cluster(self.now);
         cluster.members.push(first);
         cluster.members.extend(second);
@@ -205,7 +205,7 @@ impl<C: Calendar> EventEngine<C> {
     /// to cross the touch sphere, over n_sub: a grazing contact (v_n → 0 at
     /// finite |v₁₂|) is then still resolved instead of being crossed in one
     /// drift.
-    fn contact(
+    pub(crate) fn contact(
         &self,
         a: u32,
         partner: Partner,
@@ -236,7 +236,7 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    fn link(&mut self, a: u32, partner: Partner) -> Result<(), Error> {
+    pub(crate) fn link(&mut self, a: u32, partner: Partner) -> Result<(), Error> {
         match partner {
             Partner::Particle(b) => {
                 self.add_link(a, b)?;
@@ -837,9 +837,7 @@ impl<C: Calendar> EventEngine<C> {
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
         let cell = self.grid.cell_of[m as usize];
-        self.grid.for_each_neighbour_cell(cell, |c| {
-            self.grid.for_each_in_cell(c, |j| found.push(j));
-        });
+        self.grid.for_each_in_block(cell, |j| found.push(j));
         let rm = self.particles[m as usize].pos;
         let vm = self.particles[m as usize].vel;
         let mut candidate = false;
@@ -856,7 +854,9 @@ impl<C: Calendar> EventEngine<C> {
                     return Err(e);
                 }
             }
-            let (extra, window_end) = self.quiet_margin(j);
+            let (extra, window_end) = self
+                .window_margin(j)
+                .unwrap_or_else(|| self.quiet_margin(j));
             let rj = self.position_at(j, t);
             let d = self.boundaries.minimum_image(rj - rm);
             let v = self.particles[j as usize].vel - vm;
@@ -924,7 +924,7 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Pushes the cluster-step event of `slot` at `time` and makes it the
     /// cluster's current one.
-    fn schedule(&mut self, slot: u32, time: f64) -> Result<(), Error> {
+    pub(crate) fn schedule(&mut self, slot: u32, time: f64) -> Result<(), Error> {
         if let Some(c) = self.clusters[slot as usize].as_mut() {
             c.scheduled = time;
         }

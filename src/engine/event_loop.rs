@@ -114,6 +114,12 @@ pub struct EventStatistics {
     pub quiet_steps: u64,
     /// Quiet clusters woken by an approaching third body.
     pub quiet_woken: u64,
+    /// Binary contacts taken by their exact outcome (`engine.binary =
+    /// "exact"`, `engine::exact`).
+    pub exact_contacts: u64,
+    /// Exact contacts demoted to resolved ones because a third body could
+    /// reach them before they ended.
+    pub exact_demoted: u64,
     /// Largest cluster seen [particles].
     pub largest_cluster: u64,
     /// Popped events whose re-check failed (receding pair, dissolved cluster).
@@ -298,12 +304,12 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     /// Periodic axes with fewer than 4 cells (two images to try).
     pub(crate) small_axes: [bool; 3],
     /// Whether any of `small_axes` is set.
-    any_small_axis: bool,
+    pub(crate) any_small_axis: bool,
     /// Half the box length on periodic axes, ∞ on walled ones [m]
     /// ([`Self::nearest_image`]).
     image_half: [f64; 3],
     /// (2R)² [m²].
-    sigma_squared: f64,
+    pub(crate) sigma_squared: f64,
     /// Hard mode with cells: pairs within one interior block of the grid
     /// need no minimum image (`Grid::unwrapped_blocks`, and no periodic
     /// axis with fewer than 4 cells, where several images are tried).
@@ -335,6 +341,13 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     /// Hard mode, `earliest_only`: time of each particle's stored touch
     /// event (∞ if none) [s].
     touch_due: Vec<f64>,
+    /// Hybrid with exact binary contacts: the solver (`engine::exact`).
+    pub(crate) scatterer: Option<crate::scatter::Scatterer>,
+    /// Exact contacts inside their window, by slot.
+    pub(crate) windows: Vec<Option<super::exact::Window>>,
+    pub(crate) free_windows: Vec<u32>,
+    /// Window slot of each particle (`NONE`: not in one).
+    pub(crate) window_of: Vec<u32>,
 }
 
 /// How hard mode finds and stores its events. Speed only: every scheme
@@ -487,6 +500,10 @@ impl<C: Calendar> EventEngine<C> {
             collecting: false,
             best: None,
             touch_due: Vec::new(),
+            scatterer: None,
+            windows: Vec::new(),
+            free_windows: Vec::new(),
+            window_of: vec![NONE; n],
         };
         if matches!(model, ContactModel::Hard) && scheme.earliest_only {
             engine.earliest_only = engine.calendar.set_owner_only(true);
@@ -514,6 +531,23 @@ impl<C: Calendar> EventEngine<C> {
     /// pairs only skip predictions that cannot find anything, so both
     /// settings give the same trajectory bit for bit (tested); false exists
     /// for that test and for measuring the saving.
+    /// Takes isolated binary contacts by their exact outcome (hybrid mode;
+    /// `engine::exact`) instead of resolving them in sub-steps. Contacts
+    /// with a third body in reach, walls, and clusters stay resolved.
+    /// Switching it off demotes the contacts inside their window.
+    pub fn set_exact_pairs(&mut self, exact: bool) -> Result<(), Error> {
+        if !exact {
+            self.demote_all()?;
+            self.scatterer = None;
+        } else if matches!(self.model, ContactModel::Hybrid { .. }) {
+            self.scatterer = Some(crate::scatter::Scatterer::new(
+                self.constants.pair,
+                self.sigma,
+            ));
+        }
+        Ok(())
+    }
+
     pub fn set_quiet_pairs(&mut self, allowed: bool) {
         self.quiet_pairs = allowed;
     }
@@ -548,7 +582,7 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Pair virial so far: Σ r·Δp (hard) or ∫ Σ r·F dt (hybrid) [J s].
     pub fn virial(&self) -> f64 {
-        self.virial
+        self.virial + self.window_totals().1
     }
 
     /// Momentum given to each wall so far [kg m/s], index 2·axis (lower) or
@@ -567,6 +601,7 @@ impl<C: Calendar> EventEngine<C> {
     /// moved to the current time on its line first, and everything is
     /// re-predicted, since every line changes; quiet clusters wake up.
     pub fn rescale_temperature(&mut self, target: f64) -> Result<(), Error> {
+        self.demote_all()?;
         self.cancel_all_plans()?;
         let now = self.now;
         for i in 0..self.len() as u32 {
@@ -655,6 +690,10 @@ impl<C: Calendar> EventEngine<C> {
     /// members predict every drift again.
     /// A quiet plan is cut back to the current drift first.
     pub(crate) fn wake(&mut self, j: u32) -> Result<(), Error> {
+        let w = self.window_of[j as usize];
+        if w != NONE {
+            return self.demote(w);
+        }
         let c = self.member_of[j as usize];
         if c != NONE {
             self.cancel_plan(c)?;
@@ -733,9 +772,7 @@ impl<C: Calendar> EventEngine<C> {
         let cell = self.grid.cell_of[i as usize];
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
-        self.grid.for_each_neighbour_cell(cell, |c| {
-            self.grid.for_each_in_cell(c, |j| found.push(j));
-        });
+        self.grid.for_each_in_block(cell, |j| found.push(j));
         for &j in &found {
             if j != i {
                 self.predict_pair(i, j, limit)?;
@@ -925,7 +962,7 @@ impl<C: Calendar> EventEngine<C> {
     /// reading the periodic flags (walled axes have an infinite half
     /// length).
     #[inline(always)]
-    fn nearest_image(&self, mut d: Vec3) -> Vec3 {
+    pub(crate) fn nearest_image(&self, mut d: Vec3) -> Vec3 {
         for a in 0..3 {
             let (x, h) = (d[a], self.image_half[a]);
             if x > h || x < -h {
@@ -944,7 +981,7 @@ impl<C: Calendar> EventEngine<C> {
     /// relative velocity `v` [m/s] touch, over the images that can
     /// ([`Self::for_each_image`]); ∞ if never.
     #[inline]
-    fn touch_delay(&self, d: &Vec3, v: &Vec3) -> f64 {
+    pub(crate) fn touch_delay(&self, d: &Vec3, v: &Vec3) -> f64 {
         if !self.any_small_axis {
             return predict::pair_touch_time(d, v, self.sigma).unwrap_or(f64::INFINITY);
         }
@@ -1001,6 +1038,32 @@ impl<C: Calendar> EventEngine<C> {
     #[inline]
     pub(crate) fn predict_pair(&mut self, i: u32, j: u32, limit: f64) -> Result<(), Error> {
         self.stats.pair_checks += 1;
+        let (ui, uj) = (i as usize, j as usize);
+        if self.member_of[uj] == NONE && self.window_of[uj] == NONE && self.window_of[ui] == NONE {
+            // A free partner (the common case): no cluster, plan, quiet or
+            // window to ask about, so hard mode's lean computation (the same
+            // operations as the general path below, bit for bit: tested
+            // nearest image, same quadratic).
+            let own = self.particles[ui];
+            let other = &self.particles[uj];
+            let rj = other.pos + other.vel * (self.now - other.time);
+            let d = self.nearest_image(rj - own.pos);
+            let v = other.vel - own.vel;
+            let delay = if self.any_small_axis {
+                self.touch_delay(&d, &v)
+            } else {
+                predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
+            };
+            if delay.is_finite() {
+                let t = self.now + delay;
+                if t <= limit {
+                    let event =
+                        Event::pair_touch(t, i, self.calendar.stamp(i), j, self.calendar.stamp(j));
+                    self.push(event)?;
+                }
+            }
+            return Ok(());
+        }
         let cj = self.member_of[j as usize];
         if cj != NONE
             && self.clusters[cj as usize]
@@ -1008,6 +1071,9 @@ impl<C: Calendar> EventEngine<C> {
                 .is_some_and(|c| c.plan.is_some())
         {
             self.materialize(cj)?;
+        }
+        if self.scatterer.is_some() && self.check_windows(i, j)? {
+            return Ok(());
         }
         let now = self.now;
         let rj = self.position_at(j, now);
@@ -1075,7 +1141,7 @@ impl<C: Calendar> EventEngine<C> {
     }
 
     /// Wall and piston touches of `i` (state at `now`) up to `limit`.
-    fn predict_walls(&mut self, i: u32, limit: f64) -> Result<(), Error> {
+    pub(crate) fn predict_walls(&mut self, i: u32, limit: f64) -> Result<(), Error> {
         let radius = self.constants.radius;
         let now = self.now;
         let k = i as usize;
@@ -1135,7 +1201,7 @@ impl<C: Calendar> EventEngine<C> {
     }
 
     /// Next cell crossing of free particle `i` (state at `now`).
-    fn predict_cell_exit(&mut self, i: u32) -> Result<(), Error> {
+    pub(crate) fn predict_cell_exit(&mut self, i: u32) -> Result<(), Error> {
         let (lo, hi) = self.grid.bounds(self.grid.cell_of[i as usize]);
         let k = i as usize;
         if let Some(exit) =
@@ -1323,10 +1389,8 @@ impl<C: Calendar> EventEngine<C> {
                     Ok(())
                 }
             }
-            EventKind::ContactEnd { .. }
-            | EventKind::WallContactEnd { .. }
-            | EventKind::Sample
-            | EventKind::Stop => Ok(()),
+            EventKind::ContactEnd { partner, .. } => self.close_window(owner, partner),
+            EventKind::WallContactEnd { .. } | EventKind::Sample | EventKind::Stop => Ok(()),
         }
     }
 
@@ -1385,9 +1449,8 @@ impl<C: Calendar> EventEngine<C> {
         }
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
-        self.grid.for_each_new_neighbour_cell(to, axis, step, |c| {
-            self.grid.for_each_in_cell(c, |j| found.push(j));
-        });
+        self.grid
+            .for_each_in_new_layer(to, axis, step, |j| found.push(j));
         let result = found
             .iter()
             .filter(|&&j| j != i)
@@ -1452,6 +1515,15 @@ impl<C: Calendar> EventEngine<C> {
                 self.stats.pair_touches += 1;
                 let impact_speed = -approach / d.norm();
                 self.check_impact(i, Some(j), impact_speed)?;
+                if self.window_of[i as usize] != NONE || self.window_of[j as usize] != NONE {
+                    return Err(Error::Internal(format!(
+                        "pair {i}-{j} touched at t = {:.9e} s while inside an exact contact",
+                        self.time()
+                    )));
+                }
+                if self.try_exact(i, j, &d, &v)? {
+                    return Ok(());
+                }
                 self.open_contact(i, Partner::Particle(j), impact_speed, v.norm())
             }
         }
@@ -1589,6 +1661,10 @@ impl<C: Calendar> EventEngine<C> {
         for t in &mut self.touch_due {
             *t -= offset;
         }
+        for w in self.windows.iter_mut().flatten() {
+            w.start -= offset;
+            w.end -= offset;
+        }
         for cluster in self.clusters.iter_mut().flatten() {
             cluster.next_step -= offset;
             cluster.scheduled -= offset;
@@ -1619,18 +1695,27 @@ impl<C: Calendar> EventEngine<C> {
     /// as half-kicked). Positions wrapped into the box.
     pub fn snapshot(&self) -> System {
         let t = self.now;
-        let positions = (0..self.len() as u32)
-            .map(|i| {
-                let mut p = self.position_at(i, t);
-                self.boundaries.wrap(&mut p);
-                p
-            })
+        let mut positions: Vec<Vec3> = (0..self.len() as u32)
+            .map(|i| self.position_at(i, t))
             .collect();
+        let mut velocities: Vec<Vec3> = self.particles.iter().map(|p| p.vel).collect();
+        // Members of exact contacts: their true state inside the contact.
+        for w in self.windows.iter().flatten() {
+            for m in [w.a, w.b] {
+                if let Some((p, v)) = self.window_state(m) {
+                    positions[m as usize] = p;
+                    velocities[m as usize] = v;
+                }
+            }
+        }
+        for p in &mut positions {
+            self.boundaries.wrap(p);
+        }
         System {
             constants: self.constants,
             boundaries: self.boundaries.clone(),
             positions,
-            velocities: self.particles.iter().map(|p| p.vel).collect(),
+            velocities,
             time: self.time(),
         }
     }
@@ -1648,7 +1733,7 @@ impl<C: Calendar> EventEngine<C> {
                 };
             }
         }
-        energy
+        energy + self.window_totals().0
     }
 
     /// Start time [s] of the oldest contact still open (+∞ when none):
@@ -1661,6 +1746,7 @@ impl<C: Calendar> EventEngine<C> {
             .flatten()
             .flat_map(|c| &c.contacts)
             .map(|c| offset + c.opened)
+            .chain(self.windows.iter().flatten().map(|w| offset + w.start))
             .fold(f64::INFINITY, f64::min)
     }
 

@@ -14,6 +14,7 @@ pub mod dem;
 pub mod driver;
 pub mod event_driver;
 pub mod event_loop;
+pub mod exact;
 pub mod grid;
 pub mod shells;
 pub mod summary;

@@ -54,16 +54,18 @@ pub fn total_energy(engine: &EventEngine) -> f64 {
 }
 
 /// Runs to `t_min` [s], then on in slices of `slice` [s] until no cluster
-/// is left, at most until `t_max` [s]; returns whether it got quiet.
+/// and no exact contact is left, at most until `t_max` [s]; returns whether
+/// it got quiet.
 pub fn run_until_quiet(engine: &mut EventEngine, t_min: f64, slice: f64, t_max: f64) -> bool {
     engine.run_until(t_min).expect("run");
     let mut t = t_min;
-    while engine.live_clusters() > 0 && t < t_max {
+    let open = |e: &EventEngine| e.live_clusters() > 0 || e.earliest_open_contact().is_finite();
+    while open(engine) && t < t_max {
         t = (t + slice).min(t_max);
         engine.run_until(t).expect("run");
         engine.check_finite().expect("finite state");
     }
-    engine.live_clusters() == 0
+    !open(engine)
 }
 
 /// Contacts the whole run produced, sorted by start.

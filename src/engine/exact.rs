@@ -1,0 +1,530 @@
+//! Isolated binary contacts by their exact outcome (`engine.binary =
+//! "exact"`, DESIGN.md §3 "beyond the card").
+//!
+//! At the touch of two free particles the engine computes the whole
+//! contact from the central-force scattering of [`crate::scatter`]: its
+//! duration τ, the members' states at its end t₁ = t₀ + τ, its peak overlap
+//! and virial. Each member is then stored on its *post-contact* line,
+//! extrapolated back to t₀ (its lazy state at t₀), so that every reader of
+//! lazy states sees the exact trajectory from t₁ on; during the window
+//! [t₀, t₁] the true path stays within `margin` of that line: half of
+//! min(|v₁₂| τ, δ_m + 2R Φ) + |v₁₂| τ (how far the relative coordinate can be
+//! from its end point, by speed or by depth and swept arc, plus how far its
+//! straight outgoing line goes back), with 5 % to spare.
+//!
+//! The pair is taken this way only when nothing can reach it during the
+//! window: one scan per member over its neighbour block checks that no
+//! neighbour line comes within 2R + margin (+ the neighbour's own margin if
+//! it is in a window too) before t₁ and no wall within R + margin, and the
+//! same scan predicts the member's touches after the contact, so an exact
+//! contact costs about one hard-sphere collision plus the quadrature. A
+//! neighbour in a cluster, or any candidate, sends the pair to the resolved
+//! path instead (nothing has been changed by then).
+//!
+//! Whoever changes its line during a window re-predicts against the
+//! members with the margin ([`EventEngine::predict_pair`], the quiet scan):
+//! if it could come within reach before t₁, the contact is *demoted*: the
+//! members are put on their exact state at that instant
+//! ([`crate::scatter::Scatterer::state_at`]) and the contact continues as a
+//! resolved cluster (opened at t₀, stepped from now on with the usual
+//! kick-drift-kick sub-steps). A `ContactEnd` event at t₁ closes an
+//! undisturbed window: it records the contact and adds its virial.
+
+use super::event_loop::{ContactRecord, EventEngine, NONE, Partner, reach_time};
+use crate::Vec3;
+use crate::error::Error;
+use crate::event::predict::{self, Side};
+use crate::event::{Calendar, Event, EventKind};
+use crate::scatter::Orbit;
+
+/// A binary contact taken by its exact outcome, still inside its window.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Window {
+    /// The members (`a` owns the closing event).
+    pub a: u32,
+    pub b: u32,
+    /// Touch and end times (local) [s].
+    pub start: f64,
+    pub end: f64,
+    /// True positions of the members at the touch (unwrapped) [m].
+    pub pos_a: Vec3,
+    pub pos_b: Vec3,
+    /// Centre-of-mass velocity [m/s].
+    pub centre_velocity: Vec3,
+    /// Relative position and velocity at the touch (b − a, minimum image).
+    pub separation: Vec3,
+    pub velocity: Vec3,
+    pub orbit: Orbit,
+    /// Largest distance of a member's true path from its stored line
+    /// during the window [m].
+    pub margin: f64,
+}
+
+/// Outcome of the certificate scan of one member.
+enum Scan {
+    Clear,
+    Blocked,
+}
+
+impl<C: Calendar> EventEngine<C> {
+    /// Tries to take the touch of free particles `i` and `j` (relative
+    /// position `d` = r_j − r_i at the touch, relative velocity `v`) by its
+    /// exact outcome. `Ok(false)`: not taken, nothing changed.
+    pub(crate) fn try_exact(&mut self, i: u32, j: u32, d: &Vec3, v: &Vec3) -> Result<bool, Error> {
+        let Some(scatterer) = self.scatterer.as_ref() else {
+            return Ok(false);
+        };
+        if self.member_of[i as usize] != NONE || self.member_of[j as usize] != NONE {
+            return Ok(false);
+        }
+        let Some((orbit, d1, v1)) = scatterer.collide(d, v) else {
+            return Ok(false);
+        };
+        let tau = orbit.duration;
+        // Member a is at R(t) − r(t)/2 and its stored line at R(t) −
+        // (r₁ + v₁ (t − t₁))/2: they differ by half of |r(t) − r₁| + |v₁| (t₁ − t),
+        // where |r(t) − r₁| ≤ min(|v| τ, δ_m + σ Φ) (speed; depth plus arc).
+        let travel = v.norm() * tau;
+        let arc = orbit.peak_overlap + self.sigma * orbit.angle.abs();
+        let margin = 1.05 * 0.5 * (travel.min(arc) + travel) + 1e-9 * self.sigma;
+        // (NaN-proof: a NaN margin or duration is not usable.)
+        let usable = margin < self.drift_margin && tau > 0.0;
+        if !usable {
+            return Ok(false);
+        }
+        let now = self.now;
+        let end = now + tau;
+        let (pi, pj) = (self.position_at(i, now), self.position_at(j, now));
+        let (vi, vj) = (
+            self.particles[i as usize].vel,
+            self.particles[j as usize].vel,
+        );
+        let centre = (vi + vj) * 0.5;
+        let shift = (d1 - d) * 0.5;
+        // Post-contact lines, through the end states at t₁, at local time now.
+        let (wi, wj) = (centre - v1 * 0.5, centre + v1 * 0.5);
+        let line_i = pi + centre * tau - shift - wi * tau;
+        let line_j = pj + centre * tau + shift - wj * tau;
+        let mut touches = std::mem::take(&mut self.scratch.touches);
+        touches.clear();
+        let mut split = touches.len();
+        let mut clear = true;
+        let scans = [
+            (i, j, line_i, wi, Some((line_j, wj))),
+            (j, i, line_j, wj, None),
+        ];
+        for (m, other, line, vel, partner) in scans {
+            if matches!(
+                self.window_scan(m, other, &line, &vel, partner, margin, end, &mut touches),
+                Scan::Blocked
+            ) || !self.walls_clear(&line, &vel, margin, end)
+            {
+                clear = false;
+                break;
+            }
+            if m == i {
+                split = touches.len();
+            }
+        }
+        if !clear {
+            self.scratch.touches = touches;
+            return Ok(false);
+        }
+        // Commit: both members on their post-contact lines.
+        for (m, line, vel) in [(i, line_i, wi), (j, line_j, wj)] {
+            let p = &mut self.particles[m as usize];
+            p.pos = line;
+            p.vel = vel;
+            p.time = now;
+            self.rebin(m);
+            self.calendar.invalidate(m);
+        }
+        let slot = match self.free_windows.pop() {
+            Some(s) => s,
+            None => {
+                self.windows.push(None);
+                (self.windows.len() - 1) as u32
+            }
+        };
+        self.windows[slot as usize] = Some(Window {
+            a: i,
+            b: j,
+            start: now,
+            end,
+            pos_a: pi,
+            pos_b: pj,
+            centre_velocity: centre,
+            separation: *d,
+            velocity: *v,
+            orbit,
+            margin,
+        });
+        self.window_of[i as usize] = slot;
+        self.window_of[j as usize] = slot;
+        self.stats.exact_contacts += 1;
+        let mut result = Ok(());
+        for (k, &(t, other)) in touches.iter().enumerate() {
+            let owner = if k < split { i } else { j };
+            let event = Event::pair_touch(
+                t,
+                owner,
+                self.calendar.stamp(owner),
+                other,
+                self.calendar.stamp(other),
+            );
+            result = self.push(event);
+            if result.is_err() {
+                break;
+            }
+        }
+        self.scratch.touches = touches;
+        result?;
+        for m in [i, j] {
+            self.predict_walls(m, f64::INFINITY)?;
+            self.predict_cell_exit(m)?;
+        }
+        let close = Event::new(
+            end,
+            EventKind::ContactEnd {
+                partner: j,
+                partner_stamp: self.calendar.stamp(j),
+            },
+            i,
+            self.calendar.stamp(i),
+        );
+        self.push(close)?;
+        Ok(true)
+    }
+
+    /// The certificate and the post-contact touches of member `m` (line
+    /// `line` at now, velocity `vel`) against its neighbour block; `other`
+    /// is its partner, whose own post-contact line is given (`partner`) to
+    /// one of the two scans only, so that their touch is predicted once.
+    #[allow(clippy::too_many_arguments)]
+    fn window_scan(
+        &self,
+        m: u32,
+        other: u32,
+        line: &Vec3,
+        vel: &Vec3,
+        partner: Option<(Vec3, Vec3)>,
+        margin: f64,
+        end: f64,
+        touches: &mut Vec<(f64, u32)>,
+    ) -> Scan {
+        let now = self.now;
+        let mut wrapped = *line;
+        self.boundaries.wrap(&mut wrapped);
+        let cell = self.grid.index(self.grid.coords_of(&wrapped));
+        let mut blocked = false;
+        let window = end - now;
+        self.grid.for_each_in_block(cell, |k| {
+            if blocked || k == m {
+                return;
+            }
+            if k == other {
+                // The partner: no certificate (their lines are the contact),
+                // but its touches through other periodic images after the
+                // contact are predicted (the stored lines overlap and recede
+                // in the nearest one).
+                if let Some((other_line, other_vel)) = partner {
+                    if let Some(t) = self.partner_touch(line, vel, &other_line, &other_vel, end) {
+                        touches.push((t, k));
+                    }
+                }
+                return;
+            }
+            if self.member_of[k as usize] != NONE {
+                blocked = true;
+                return;
+            }
+            // A neighbour in a window of its own: its margin too, up to the
+            // later of the two ends (its line is exact only after its own).
+            let (extra, until) = self
+                .window_margin(k)
+                .map_or((0.0, window), |(x, e)| (x, (e - now).max(window)));
+            let other_state = &self.particles[k as usize];
+            let rk = other_state.pos + other_state.vel * (now - other_state.time);
+            let d = self.nearest_image(rk - line);
+            let v = other_state.vel - vel;
+            let reach = self.sigma + margin + extra;
+            let delay = if self.any_small_axis {
+                let mut near = false;
+                self.for_each_image(&d, |d| {
+                    near |= reach_time(d, &v, reach).is_some_and(|delay| delay <= until);
+                });
+                if near {
+                    blocked = true;
+                    return;
+                }
+                self.touch_delay(&d, &v)
+            } else {
+                // Within reach now, or reaching it (approaching, real roots)
+                // before `until`; the same three products serve the touch.
+                let approach = d.dot(&v);
+                let distance2 = d.dot(&d);
+                let gap = distance2 - reach * reach;
+                let speed2 = v.dot(&v);
+                let discriminant = approach * approach - speed2 * gap;
+                if gap <= 0.0
+                    || (approach < 0.0
+                        && discriminant >= 0.0
+                        && gap <= until * (-approach + discriminant.sqrt()))
+                {
+                    blocked = true;
+                    return;
+                }
+                predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
+            };
+            if delay.is_finite() {
+                touches.push((now + delay, k));
+            }
+        });
+        if blocked { Scan::Blocked } else { Scan::Clear }
+    }
+
+    /// Next touch [s] of two partners of an exact contact (lines at now,
+    /// velocities) after its end `end`: their stored lines are the
+    /// post-contact ones, which overlap before the end (extrapolated back),
+    /// so they are predicted from the end on, where they touch and recede
+    /// in the nearest image and can meet again only through another one.
+    fn partner_touch(&self, pa: &Vec3, va: &Vec3, pb: &Vec3, vb: &Vec3, end: f64) -> Option<f64> {
+        let span = end - self.now;
+        let d = self
+            .boundaries
+            .minimum_image((pb + vb * span) - (pa + va * span));
+        let delay = self.touch_delay(&d, &(vb - va));
+        delay.is_finite().then_some(end + delay)
+    }
+
+    /// Whether a line at `pos` (now) with velocity `vel` stays farther than
+    /// R + `margin` from every wall and the piston until `end`.
+    fn walls_clear(&self, pos: &Vec3, vel: &Vec3, margin: f64, end: f64) -> bool {
+        let now = self.now;
+        let radius = self.constants.radius + margin;
+        for axis in 0..3 {
+            if self.boundaries.periodic[axis] {
+                continue;
+            }
+            let lower = self.lower_wall(axis, now);
+            let upper = self.boundaries.upper_wall(axis);
+            if pos[axis] - lower <= radius || upper - pos[axis] <= radius {
+                return false;
+            }
+            let u = self.boundaries.lower_wall_speed(axis);
+            let low =
+                predict::piston_touch_time(pos[axis], vel[axis], lower, u, Side::High, radius);
+            let high = predict::wall_touch_time(pos[axis], vel[axis], upper, Side::Low, radius);
+            if low.is_some_and(|t| now + t <= end) || high.is_some_and(|t| now + t <= end) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The window's members, if `j` is in one.
+    #[inline]
+    pub(crate) fn window_margin(&self, j: u32) -> Option<(f64, f64)> {
+        let w = self.window_of[j as usize];
+        if w == NONE {
+            return None;
+        }
+        self.windows[w as usize].as_ref().map(|x| (x.margin, x.end))
+    }
+
+    /// Before `i` (state at now) predicts against `j`: if either is inside
+    /// an exact window and their lines come within reach before it ends,
+    /// the window(s) are demoted. `Ok(true)`: the pair needs no prediction
+    /// here (a demoted member, whose cluster step at now predicts it).
+    pub(crate) fn check_windows(&mut self, i: u32, j: u32) -> Result<bool, Error> {
+        let (wi, wj) = (self.window_of[i as usize], self.window_of[j as usize]);
+        if wi == NONE && wj == NONE {
+            return Ok(false);
+        }
+        if wi == wj {
+            // Partners: predicted from the end of the contact on.
+            let end = self.windows[wi as usize]
+                .as_ref()
+                .map_or(self.now, |w| w.end);
+            let (pi, pj) = (self.position_at(i, self.now), self.position_at(j, self.now));
+            let (vi, vj) = (
+                self.particles[i as usize].vel,
+                self.particles[j as usize].vel,
+            );
+            if let Some(t) = self.partner_touch(&pi, &vi, &pj, &vj, end) {
+                let event =
+                    Event::pair_touch(t, i, self.calendar.stamp(i), j, self.calendar.stamp(j));
+                self.push(event)?;
+            }
+            return Ok(true);
+        }
+        let (mut margin, mut until) = (0.0, f64::NEG_INFINITY);
+        for w in [wi, wj] {
+            if let Some(x) = self.windows.get(w as usize).and_then(|x| x.as_ref()) {
+                margin += x.margin;
+                until = until.max(x.end);
+            }
+        }
+        let now = self.now;
+        let d = self
+            .boundaries
+            .minimum_image(self.position_at(j, now) - self.position_at(i, now));
+        let v = self.particles[j as usize].vel - self.particles[i as usize].vel;
+        let reach = self.sigma + margin;
+        let mut near = false;
+        self.for_each_image(&d, |d| {
+            near |= reach_time(d, &v, reach).is_some_and(|delay| now + delay <= until);
+        });
+        if !near {
+            return Ok(false);
+        }
+        for w in [wi, wj] {
+            if w != NONE {
+                self.demote(w)?;
+            }
+        }
+        Ok(true)
+    }
+
+    /// Ends window `slot` now: its members go onto their exact states at
+    /// now and the contact continues as a resolved cluster, stepped at now.
+    pub(crate) fn demote(&mut self, slot: u32) -> Result<(), Error> {
+        let Some(w) = self.windows[slot as usize].take() else {
+            return Ok(());
+        };
+        self.free_windows.push(slot);
+        self.window_of[w.a as usize] = NONE;
+        self.window_of[w.b as usize] = NONE;
+        self.stats.exact_demoted += 1;
+        let now = self.now;
+        let elapsed = now - w.start;
+        let point = self
+            .scatterer
+            .as_ref()
+            .expect("windows exist only with the exact operator")
+            .state_at(&w.orbit, &w.separation, &w.velocity, elapsed);
+        let shift = (point.separation - w.separation) * 0.5;
+        let drift = w.centre_velocity * elapsed;
+        let states = [
+            (
+                w.a,
+                w.pos_a + drift - shift,
+                w.centre_velocity - point.velocity * 0.5,
+            ),
+            (
+                w.b,
+                w.pos_b + drift + shift,
+                w.centre_velocity + point.velocity * 0.5,
+            ),
+        ];
+        for (m, pos, vel) in states {
+            let p = &mut self.particles[m as usize];
+            p.pos = pos;
+            p.vel = vel;
+            p.time = now;
+            self.rebin(m);
+            self.calendar.invalidate(m);
+        }
+        self.virial += point.virial_so_far;
+        let slot = self.new_cluster(w.a, Some(w.b));
+        let mut contact = self.contact(
+            w.a,
+            Partner::Particle(w.b),
+            w.orbit.normal_speed,
+            w.velocity.norm(),
+            2,
+        );
+        contact.opened = w.start;
+        contact.peak_overlap = point.peak_so_far;
+        self.member_of[w.a as usize] = slot;
+        self.member_of[w.b as usize] = slot;
+        self.link(w.a, Partner::Particle(w.b))?;
+        if let Some(c) = self.clusters[slot as usize].as_mut() {
+            c.contacts.push(contact);
+        }
+        self.stats.largest_cluster = self.stats.largest_cluster.max(2);
+        self.schedule(slot, now)
+    }
+
+    /// Demotes every open window (before anything that changes every line).
+    pub(crate) fn demote_all(&mut self) -> Result<(), Error> {
+        for slot in 0..self.windows.len() as u32 {
+            if self.windows[slot as usize].is_some() {
+                self.demote(slot)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The closing event of a window at its end: records the contact.
+    pub(crate) fn close_window(&mut self, a: u32, b: u32) -> Result<(), Error> {
+        let slot = self.window_of[a as usize];
+        let valid = slot != NONE
+            && self.window_of[b as usize] == slot
+            && self.windows[slot as usize]
+                .as_ref()
+                .is_some_and(|w| w.a == a && w.b == b);
+        if !valid {
+            self.stats.rejected += 1;
+            return Ok(());
+        }
+        let w = self.windows[slot as usize].take().expect("checked");
+        self.free_windows.push(slot);
+        self.window_of[a as usize] = NONE;
+        self.window_of[b as usize] = NONE;
+        self.virial += w.orbit.virial;
+        let offset = self.time() - self.now;
+        self.records.push(ContactRecord {
+            start: offset + w.start,
+            end: offset + w.end,
+            impact_speed: w.orbit.normal_speed,
+            peak_overlap: w.orbit.peak_overlap,
+            largest_cluster: 2,
+            wall: false,
+            particle: a,
+            partner: crate::observe::Partner::Particle(b),
+        });
+        Ok(())
+    }
+
+    /// The exact state (position, velocity) of `i` at now if it is inside a
+    /// window.
+    pub(crate) fn window_state(&self, i: u32) -> Option<(Vec3, Vec3)> {
+        let w = self
+            .windows
+            .get(self.window_of[i as usize] as usize)?
+            .as_ref()?;
+        let elapsed = self.now - w.start;
+        let point =
+            self.scatterer
+                .as_ref()?
+                .state_at(&w.orbit, &w.separation, &w.velocity, elapsed);
+        let shift = (point.separation - w.separation) * 0.5;
+        let drift = w.centre_velocity * elapsed;
+        Some(if i == w.a {
+            (
+                w.pos_a + drift - shift,
+                w.centre_velocity - point.velocity * 0.5,
+            )
+        } else {
+            (
+                w.pos_b + drift + shift,
+                w.centre_velocity + point.velocity * 0.5,
+            )
+        })
+    }
+
+    /// Σ over open windows of (elastic energy now [J], virial so far [J s]).
+    pub(crate) fn window_totals(&self) -> (f64, f64) {
+        let Some(s) = self.scatterer.as_ref() else {
+            return (0.0, 0.0);
+        };
+        let mut total = (0.0, 0.0);
+        for w in self.windows.iter().flatten() {
+            let p = s.state_at(&w.orbit, &w.separation, &w.velocity, self.now - w.start);
+            total.0 += s.energy(p.overlap);
+            total.1 += p.virial_so_far;
+        }
+        total
+    }
+}

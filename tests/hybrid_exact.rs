@@ -1,0 +1,295 @@
+//! Exact binary contacts (`engine.binary = "exact"`, `engine::exact`):
+//! an isolated pair ends exactly where the scattering solution says, a
+//! demoted contact continues as a resolved one, and gases run with exact
+//! pairs conserve momentum and energy and agree with the resolved hybrid on
+//! pressure and contact rate within statistical error.
+
+use softgran::Vec3;
+use softgran::derived::Derived;
+use softgran::engine::{ContactModel, EventEngine};
+use softgran::material::Material;
+use softgran::scatter::Scatterer;
+use softgran::scene::Scene;
+use softgran::system::{Boundaries, System};
+
+/// Two spheres with relative speed `speed` [m/s] and impact parameter
+/// `offset` [m], 0.2 R apart along the line, in a large periodic box.
+fn pair(speed: f64, offset: f64) -> (System, f64) {
+    let constants = Material::default().constants();
+    let r = constants.radius;
+    let l = 40.0 * r;
+    let boundaries = Boundaries {
+        lengths: [l; 3],
+        periodic: [true; 3],
+        piston: None,
+    };
+    let gap = 0.2 * r;
+    let p1 = Vec3::new(0.3 * l, 0.5 * l, 0.5 * l);
+    let p2 = p1 + Vec3::new((4.0 * r * r - offset * offset).sqrt() + gap, offset, 0.0);
+    let system = System {
+        constants,
+        boundaries,
+        positions: vec![p1, p2],
+        velocities: vec![
+            Vec3::new(0.5 * speed, 0.1 * speed, 0.0),
+            Vec3::new(-0.5 * speed, 0.1 * speed, 0.0),
+        ],
+        time: 0.0,
+    };
+    (system, gap / speed)
+}
+
+fn engine(system: System, substeps: u32, exact: bool) -> EventEngine {
+    let mut e: EventEngine = EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
+    e.set_exact_pairs(exact).unwrap();
+    e
+}
+
+fn relative(s: &System) -> (Vec3, Vec3) {
+    (
+        s.boundaries.minimum_image(s.positions[1] - s.positions[0]),
+        s.velocities[1] - s.velocities[0],
+    )
+}
+
+#[test]
+fn an_isolated_pair_ends_on_the_scattering_solution() {
+    for offset_in_r in [0.0, 0.7, 1.6, 1.98] {
+        let (system, touch) = pair(1.0, offset_in_r * Material::default().constants().radius);
+        let constants = system.constants;
+        let sigma = 2.0 * constants.radius;
+        let scatterer = Scatterer::new(constants.pair, sigma);
+        let before = system.clone();
+        let mut e = engine(system, 50, true);
+        let t_end = 1.5 * touch + 1e-3;
+        e.run_until(t_end).unwrap();
+        assert_eq!(e.statistics().exact_contacts, 1, "offset {offset_in_r} R");
+        assert_eq!(e.statistics().substeps, 0);
+        let records = e.take_records();
+        assert_eq!(records.len(), 1);
+        let s = e.snapshot();
+        // The touch state, from the initial lines.
+        let (d0, v0) = relative(&before);
+        let t0 = softgran::event::predict::pair_touch_time(&d0, &v0, sigma).unwrap();
+        let (orbit, d1, v1) = scatterer.collide(&(d0 + v0 * t0), &v0).unwrap();
+        let (d, v) = relative(&s);
+        let tail = t_end - (t0 + orbit.duration);
+        assert!(
+            (v - v1).norm() < 1e-13 * v0.norm(),
+            "{offset_in_r}: {v:?} vs {v1:?}"
+        );
+        assert!(
+            (d - (d1 + v1 * tail)).norm() < 1e-12 * sigma,
+            "{offset_in_r}"
+        );
+        // Elastic to round-off, momentum conserved to round-off.
+        assert!((v.norm() / v0.norm() - 1.0).abs() < 1e-14);
+        let p0 = before.velocities[0] + before.velocities[1];
+        assert!((s.velocities[0] + s.velocities[1] - p0).norm() < 1e-15 * v0.norm());
+        let rec = records[0];
+        assert!((rec.start - t0).abs() < 1e-12 * t0);
+        assert!((rec.end - rec.start - orbit.duration).abs() < 1e-9 * orbit.duration);
+        assert!((rec.peak_overlap / orbit.peak_overlap - 1.0).abs() < 1e-12);
+        // The resolved contact at many sub-steps lands on the same outcome.
+        let mut fine = engine(before.clone(), 1000, false);
+        fine.run_until(t_end).unwrap();
+        let fine_records = fine.take_records();
+        let (df, vf) = relative(&fine.snapshot());
+        let duration = fine_records[0].end - fine_records[0].start;
+        assert!(
+            (duration / orbit.duration - 1.0).abs() < 1e-5,
+            "{duration} vs {orbit:?}"
+        );
+        assert!((vf - v1).norm() < 1e-5 * v0.norm(), "{vf:?} vs {v1:?}");
+        assert!((df - d).norm() < 1e-5 * sigma);
+    }
+}
+
+#[test]
+fn a_demoted_contact_continues_resolved_from_its_exact_state() {
+    let (system, touch) = pair(1.0, 0.5 * Material::default().constants().radius);
+    let constants = system.constants;
+    let sigma = 2.0 * constants.radius;
+    let before = system.clone();
+    let (d0, v0) = relative(&before);
+    let t0 = softgran::event::predict::pair_touch_time(&d0, &v0, sigma).unwrap();
+    let scatterer = Scatterer::new(constants.pair, sigma);
+    let (orbit, _, v1) = scatterer.collide(&(d0 + v0 * t0), &v0).unwrap();
+    let mut e = engine(system, 200, true);
+    let middle = t0 + 0.4 * orbit.duration;
+    e.run_until(middle).unwrap();
+    // Inside the window the snapshot shows the true state: energy is
+    // shared between motion and the contact, to round-off.
+    let s = e.snapshot();
+    let kinetic = 0.5 * constants.mass * s.velocities.iter().map(|v| v.norm_squared()).sum::<f64>();
+    let start = 0.5
+        * constants.mass
+        * before
+            .velocities
+            .iter()
+            .map(|v| v.norm_squared())
+            .sum::<f64>();
+    let elastic = e.elastic_energy();
+    assert!(
+        elastic > 0.1 * start,
+        "deep in the contact: {elastic} of {start}"
+    );
+    assert!(((kinetic + elastic) / start - 1.0).abs() < 1e-12);
+    let (d, _) = relative(&s);
+    assert!(d.norm() < sigma);
+    // A rescale to the same temperature changes every line: the contact is
+    // demoted and finishes in sub-steps.
+    let t = s.temperature();
+    e.rescale_temperature(t).unwrap();
+    assert_eq!(e.statistics().exact_demoted, 1);
+    e.run_until(touch * 1.5 + 1e-3).unwrap();
+    assert!(e.statistics().substeps > 50);
+    let records = e.take_records();
+    assert_eq!(records.len(), 1);
+    assert!((records[0].start - t0).abs() < 1e-12 * t0);
+    let duration = records[0].end - records[0].start;
+    assert!(
+        (duration / orbit.duration - 1.0).abs() < 1e-4,
+        "{duration} vs {orbit:?}"
+    );
+    // The resolved part sees the peak at its kicks only: (π/n)²-ish low.
+    assert!((records[0].peak_overlap / orbit.peak_overlap - 1.0).abs() < 1e-3);
+    let (_, v) = relative(&e.snapshot());
+    assert!((v - v1).norm() < 1e-4 * v0.norm(), "{v:?} vs {v1:?}");
+}
+
+/// Per block: (virial rate [J], contacts per second), and the run's
+/// statistics.
+fn gas(
+    nu: f64,
+    t_star: f64,
+    exact: bool,
+    n: usize,
+    blocks: usize,
+) -> (Vec<(f64, f64)>, EventEngine, f64) {
+    let text = format!(
+        "version = 1\n[box]\nn_particles = {n}\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = 5"
+    );
+    let scene = Scene::from_toml_str(&text, "exact.toml", &[]).unwrap();
+    let d = Derived::new(&scene);
+    let system = softgran::init::initial_state(&scene, &d, "exact.toml").unwrap();
+    let mut e = engine(system, 50, exact);
+    let t_f = d.mean_free_time;
+    e.run_until(2.0 * t_f).unwrap();
+    e.take_records();
+    let mut out = Vec::new();
+    for k in 0..blocks {
+        let (w0, t0) = (e.virial(), e.time());
+        e.run_until((3 + k) as f64 * t_f).unwrap();
+        let span = e.time() - t0;
+        let contacts = e.take_records().len() as f64;
+        out.push(((e.virial() - w0) / span, contacts / span));
+    }
+    (out, e, t_f)
+}
+
+fn mean_and_error(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Relative energy drift of a 500-particle gas run with exact pairs over
+/// 8 t_f in 40 pieces (momentum checked at every piece end), and its
+/// statistics.
+fn drift(nu: f64, t_star: f64, substeps: u32) -> (f64, softgran::engine::EventStatistics) {
+    let text = format!(
+        "version = 1\n[box]\nn_particles = 500\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = 3"
+    );
+    let scene = Scene::from_toml_str(&text, "exact.toml", &[]).unwrap();
+    let d = Derived::new(&scene);
+    let system = softgran::init::initial_state(&scene, &d, "exact.toml").unwrap();
+    let mass = system.constants.mass;
+    let energy = |e: &EventEngine| e.snapshot().kinetic_energy() + e.elastic_energy();
+    let mut e = engine(system, substeps, true);
+    let (p0, e0) = (e.snapshot().momentum(), energy(&e));
+    // Many short pieces: each end looks inside open windows.
+    for k in 1..=40 {
+        e.run_until(0.2 * k as f64 * d.mean_free_time).unwrap();
+        let p = e.snapshot().momentum();
+        let scale = mass * (3.0 * d.temperature).sqrt() * 500.0;
+        assert!(
+            (p - p0).norm() < 1e-12 * scale,
+            "nu {nu} T* {t_star}: momentum"
+        );
+    }
+    ((energy(&e) - e0).abs() / e0, e.statistics().clone())
+}
+
+#[test]
+fn gases_with_exact_pairs_conserve_momentum_and_energy() {
+    // State points where most contacts are isolated: the margin of a
+    // window is a few δ_m, and a pair is resolved whenever a neighbour is
+    // that close, so at ν = 0.3 the exact path needs T* ≲ 1e-7 (at T* =
+    // 1e-4 one contact in 1800 is isolated).
+    for (nu, t_star) in [(0.1, 1e-6), (0.2, 1e-7), (0.3, 1e-8)] {
+        let (coarse, stats) = drift(nu, t_star, 50);
+        let (fine, fine_stats) = drift(nu, t_star, 400);
+        eprintln!(
+            "nu {nu} T* {t_star}: exact {} of {} contacts, demoted {}; drift {coarse:e} (n_sub 50), {fine:e} (400)",
+            stats.exact_contacts, stats.pair_touches, stats.exact_demoted
+        );
+        // Exact contacts are elastic to round-off (the pair test); what is
+        // left is the resolved contacts' error, which shrinks with n_sub
+        // (KDK: |e − 1| ~ n^-3.5 for a binary contact).
+        assert!(
+            fine < 1e-6,
+            "nu {nu} T* {t_star}: drift {fine:e} at n_sub = 400 ({fine_stats:?})"
+        );
+        assert!(
+            fine < 0.2 * coarse + 1e-9,
+            "nu {nu} T* {t_star}: drift {coarse:e} at 50, {fine:e} at 400"
+        );
+        // A member's margin is a few δ_m (≈ 1 % of 2R at ν = 0.1, T* =
+        // 1e-6): only pairs with a neighbour that close are resolved.
+        assert!(
+            stats.exact_contacts as f64 > 0.85 * stats.pair_touches as f64,
+            "{stats:?}"
+        );
+    }
+}
+
+#[test]
+fn exact_and_resolved_pairs_agree_on_pressure_and_contact_rate() {
+    let (nu, t_star) = (0.2, 1e-6);
+    let (a, exact, _) = gas(nu, t_star, true, 2000, 10);
+    let (b, _, _) = gas(nu, t_star, false, 2000, 10);
+    let stats = exact.statistics();
+    assert!(
+        stats.exact_contacts as f64 > 0.5 * stats.pair_touches as f64,
+        "{stats:?}"
+    );
+    for (name, pick) in [("virial", 0usize), ("contact rate", 1)] {
+        let xa: Vec<f64> = a
+            .iter()
+            .map(|x| if pick == 0 { x.0 } else { x.1 })
+            .collect();
+        let xb: Vec<f64> = b
+            .iter()
+            .map(|x| if pick == 0 { x.0 } else { x.1 })
+            .collect();
+        let ((ma, ea), (mb, eb)) = (mean_and_error(&xa), mean_and_error(&xb));
+        let k = (ma - mb).abs() / (ea * ea + eb * eb).sqrt();
+        assert!(
+            k < 3.5,
+            "{name}: exact {ma:e} ± {ea:e}, resolved {mb:e} ± {eb:e} ({k:.2} sigma)"
+        );
+    }
+}
+
+#[test]
+fn exact_is_refused_outside_the_hybrid() {
+    let text = "version = 1\n[box]\nn_particles = 10\nvolume_fraction = 0.1\n[initial]\ntemperature_star = 1e-4\n[engine]\nmode = \"hard\"\nbinary = \"exact\"";
+    let err = Scene::from_toml_str(text, "bad.toml", &[]).unwrap_err();
+    let message = err.to_string();
+    assert!(
+        message.contains("engine.binary") && message.contains("bad.toml"),
+        "{message}"
+    );
+}
