@@ -37,7 +37,9 @@
 //! `--hybrid` instead measures hybrid mode (n_sub = 50) against hard mode on
 //! the same scene (`--densities`, default 0.1; T* = 1e-8 and 1e-4, `--sizes`,
 //! one process per (ν, T*)), as cost per particle per mean free time and per
-//! contact; `cost / hard` is the ratio of on-CPU times.
+//! contact; `cost / hard` is the ratio of on-CPU times. `--modes
+//! hard,resolved,exact` picks the rows: hard mode, the hybrid with isolated
+//! pairs in sub-steps, and with `engine.binary = "exact"`.
 //!
 //! Speed is measured and reported, never asserted.
 
@@ -154,6 +156,7 @@ fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
         quiet_woken: b.quiet_woken - a.quiet_woken,
         exact_contacts: b.exact_contacts - a.exact_contacts,
         exact_demoted: b.exact_demoted - a.exact_demoted,
+        exact_near_certified: b.exact_near_certified - a.exact_near_certified,
         loop_seconds: b.loop_seconds - a.loop_seconds,
     }
 }
@@ -246,7 +249,7 @@ fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], s
 
 /// Hybrid (n_sub = 50) and hard mode on one scene, advanced by `span` mean
 /// free times each after `warm` untimed ones.
-fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64) {
+fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[String]) {
     let (_, derived, system) = scene(n, nu, "hybrid", t_star);
     let t_f = derived.mean_free_time;
     eprintln!(
@@ -255,9 +258,19 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64) {
         load_average()
     );
     let mut hard_cost = f64::NAN;
-    for model in [ContactModel::Hard, ContactModel::Hybrid { substeps: 50 }] {
+    let soft = ContactModel::Hybrid { substeps: 50 };
+    let all = [
+        ("hard", ContactModel::Hard, false),
+        ("resolved", soft, false),
+        ("exact", soft, true),
+    ];
+    for (key, model, exact) in all {
+        if !modes.iter().any(|m| m == key) {
+            continue;
+        }
         let mut engine: EventEngine =
             EventEngine::with_scheme(system.clone(), model, scheme(nu)).expect("engine");
+        engine.set_exact_pairs(exact).expect("hybrid engine");
         engine.run_until(engine.time() + warm * t_f).expect("warm");
         drop(engine.take_records());
         let s0 = engine.statistics().clone();
@@ -277,13 +290,14 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64) {
         let per_particle_tf = wall / (n as f64 * span);
         let name = match model {
             ContactModel::Hard => "hard",
+            ContactModel::Hybrid { .. } if exact => "hybrid n_sub=50, binary exact",
             ContactModel::Hybrid { .. } => "hybrid n_sub=50",
         };
         if model == ContactModel::Hard {
             hard_cost = cpu;
         }
         println!(
-            "| {n} | {nu} | {t_star:e} | {name} | {:.1} | {:.1} | {:.3} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {} | {:.2} | {:.2} |",
+            "| {n} | {nu} | {t_star:e} | {name} | {:.1} | {:.1} | {:.3} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.2} | {:.2} |",
             per_particle_tf * 1e9,
             cpu / (n as f64 * span) * 1e9,
             wall / d.pair_touches as f64 * 1e6,
@@ -292,6 +306,7 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64) {
             d.predictions as f64 / d.pair_touches as f64,
             d.clusters_formed as f64 / d.pair_touches as f64 * 100.0,
             d.quiet_clusters as f64 / d.pair_touches as f64 * 100.0,
+            d.exact_contacts as f64 / d.pair_touches as f64 * 100.0,
             d.largest_cluster,
             cpu / hard_cost,
             cpu / wall,
@@ -337,6 +352,10 @@ struct Args {
     /// Measure hybrid (n_sub = 50) against hard mode instead.
     #[arg(long)]
     hybrid: bool,
+    /// Modes of the hybrid table: hard, resolved (isolated pairs in
+    /// sub-steps), exact (`engine.binary = "exact"`).
+    #[arg(long, value_delimiter = ',', default_values_t = ["hard".to_string(), "resolved".to_string(), "exact".to_string()])]
+    modes: Vec<String>,
     /// Renumber the particles in cell order before the build.
     #[arg(long)]
     sort_by_cell: bool,
@@ -382,6 +401,7 @@ fn main() {
         storage,
         child,
         hybrid,
+        modes,
         sort_by_cell: sort,
     } = args;
     if sizes.is_empty() || t_stars.is_empty() || calendars.is_empty() {
@@ -416,7 +436,7 @@ fn main() {
     }
     if child {
         if hybrid {
-            run_hybrid(sizes[0], densities[0], t_stars[0], 2.0, 4.0);
+            run_hybrid(sizes[0], densities[0], t_stars[0], 2.0, 4.0, &modes);
         } else {
             run_scene(sizes[0], densities[0], melt, measure, &calendars, sort);
         }
@@ -433,9 +453,9 @@ fn main() {
     };
     if hybrid {
         println!(
-            "| N | ν | T* | mode | ns per particle per t_f | on-CPU ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | quiet per 100 contacts | largest cluster | cost / hard | on-CPU |"
+            "| N | ν | T* | mode | ns per particle per t_f | on-CPU ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | quiet per 100 contacts | exact per 100 contacts | largest cluster | cost / hard | on-CPU |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for &n in &sizes {
             for &nu in &densities {
                 for &t in &t_stars {
@@ -448,6 +468,8 @@ fn main() {
                         nu.to_string(),
                         "--t-stars".into(),
                         format!("{t:e}"),
+                        "--modes".into(),
+                        modes.join(","),
                     ]);
                 }
             }

@@ -33,9 +33,10 @@ use crate::Vec3;
 use crate::hertz::ContactLaw;
 use crate::quadrature::GaussLegendre;
 
-/// Quadrature nodes on θ ∈ [0, π/2] [–]. 32 reproduce a 64-node rule to
-/// ≈ 1e-15 relative over the tested range of impact parameters (tests).
-pub const ORBIT_NODES: usize = 32;
+/// Quadrature nodes on θ ∈ [0, π/2] [–]. 20 reproduce a 96-node rule to
+/// 2e-14 relative over the tested range of speeds and impact parameters
+/// (16 still do, 12 do not: tests).
+pub const ORBIT_NODES: usize = 20;
 
 /// One node of the rule on θ ∈ [0, π/2]: sin²θ, and cos θ × weight.
 #[derive(Debug, Clone, Copy)]
@@ -322,6 +323,53 @@ impl Scatterer {
         }
     }
 
+    /// Calls `f(elapsed, separation)` at 2 n + 1 instants of the contact
+    /// that touched at (`separation`, `velocity`) and follows `orbit`, in
+    /// time order from the touch (elapsed 0) to the end (elapsed = duration):
+    /// the points of reduced depth w = (k/n)², k = n … 0 … n, on the way in
+    /// and out (one quadrature per depth, no root finding). `n` ≤ 32.
+    pub fn for_each_sample(
+        &self,
+        orbit: &Orbit,
+        separation: &Vec3,
+        velocity: &Vec3,
+        n: usize,
+        mut f: impl FnMut(f64, Vec3),
+    ) {
+        let n = n.clamp(1, 32);
+        let (plane, _, _) = Self::plane(separation, velocity);
+        let half = 0.5 * orbit.duration;
+        let h = self.sigma * orbit.tangential_speed;
+        let peak = orbit.peak_overlap;
+        let mut table = [(0.0f64, 0.0f64, 0.0f64); 33];
+        for (k, entry) in table.iter_mut().enumerate().take(n + 1) {
+            let u = k as f64 / n as f64;
+            let w = u * u;
+            let (time, angle, _) = if k == 0 {
+                (0.0, 0.0, 0.0)
+            } else {
+                self.integrals(h, peak, w)
+            };
+            *entry = (time, angle, self.sigma - peak * (1.0 - w));
+        }
+        let mut point = |k: usize, outgoing: bool| {
+            let (time, angle, r) = table[k];
+            let (elapsed, phi) = if outgoing {
+                (half + time, 0.5 * orbit.angle + angle)
+            } else {
+                (half - time, 0.5 * orbit.angle - angle)
+            };
+            let (sin, cos) = phi.sin_cos();
+            f(elapsed, (plane.radial * cos + plane.tangential * sin) * r);
+        };
+        for k in (0..=n).rev() {
+            point(k, false);
+        }
+        for k in 1..=n {
+            point(k, true);
+        }
+    }
+
     /// Elastic energy (2/5) k δ^{5/2} [J] at overlap `overlap` [m].
     pub fn energy(&self, overlap: f64) -> f64 {
         self.law.energy(overlap)
@@ -495,6 +543,31 @@ mod tests {
         // Against the resolved integration stopped half-way.
         let (_, _, _, peak) = resolved(&s, d, v, 20_000.0);
         assert!((peak / mid.peak_so_far - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn samples_follow_the_orbit_in_time_order() {
+        let s = scatterer();
+        let d = Vec3::new(0.0, 0.0, 2e-3);
+        let v = Vec3::new(0.7, 0.0, -1.0);
+        let (orbit, d1, _) = s.collide(&d, &v).expect("approaching");
+        let mut points = Vec::new();
+        s.for_each_sample(&orbit, &d, &v, 12, |t, r| points.push((t, r)));
+        assert_eq!(points.len(), 25);
+        assert_eq!(points[0].0, 0.0);
+        assert!((points[0].1 - d).norm() < 1e-15 * s.sigma);
+        assert!((points[24].0 - orbit.duration).abs() < 1e-15 * orbit.duration);
+        assert!((points[24].1 - d1).norm() < 1e-12 * s.sigma);
+        for w in points.windows(2) {
+            assert!(w[1].0 > w[0].0, "time order");
+        }
+        for &(t, r) in &points {
+            let p = s.state_at(&orbit, &d, &v, t);
+            assert!(
+                (p.separation - r).norm() < 1e-10 * s.sigma,
+                "{t}: {r:?} vs {p:?}"
+            );
+        }
     }
 
     #[test]

@@ -293,3 +293,50 @@ fn exact_is_refused_outside_the_hybrid() {
         "{message}"
     );
 }
+
+/// A head-on pair along x touching at t ≈ 0.2 R / speed, and a third
+/// sphere at rest beside member 0 at `angle` [rad] from +x, `gap` peak
+/// overlaps beyond contact with member 0's position at the touch.
+fn with_bystander(angle: f64, gap: f64) -> (EventEngine, f64) {
+    let (mut system, touch) = pair(1.0, 0.0);
+    system.velocities = vec![Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)];
+    let constants = system.constants;
+    let sigma = 2.0 * constants.radius;
+    let peak = constants.pair.peak_overlap(1.0);
+    let at_touch = system.positions[0] + Vec3::new(0.5 * touch, 0.0, 0.0);
+    let offset = Vec3::new(angle.cos(), angle.sin(), 0.0) * (sigma + gap * peak);
+    system.positions.push(at_touch + offset);
+    system.velocities.push(Vec3::zeros());
+    (
+        engine(system, 50, true),
+        touch + 3.0 * constants.pair.duration(1.0),
+    )
+}
+
+#[test]
+fn a_close_bystander_is_checked_against_the_true_path() {
+    // Beside the approach (90°): member 0 moves along x by less than δ_m
+    // and away again, so the bystander 0.3 δ_m off (inside the margins) is
+    // never reached: exact after the path check.
+    let (mut e, t_end) = with_bystander(0.5 * std::f64::consts::PI, 0.3);
+    e.run_until(t_end).unwrap();
+    let s = e.statistics().clone();
+    assert_eq!(
+        (s.exact_contacts, s.exact_near_certified, s.substeps),
+        (1, 1, 0),
+        "{s:?}"
+    );
+    assert_eq!(e.snapshot().velocities[2], Vec3::zeros());
+    // Ahead of it (60°), 0.1 δ_m off: the compression carries member 0
+    // towards the bystander by more than that, so the pair is resolved
+    // and the bystander is hit.
+    let (mut e, t_end) = with_bystander(std::f64::consts::PI / 3.0, 0.1);
+    e.run_until(t_end).unwrap();
+    let s = e.statistics().clone();
+    assert_eq!(s.exact_contacts, 0, "{s:?}");
+    assert!(s.substeps > 0);
+    assert!(
+        e.snapshot().velocities[2].norm() > 0.0,
+        "the bystander was hit"
+    );
+}

@@ -54,6 +54,9 @@ pub(crate) struct Scratch {
     pub neighbours: Vec<u32>,
     /// Hard mode: pair touches found by one prediction (time [s], partner).
     pub touches: Vec<(f64, u32)>,
+    /// (member, neighbour) pairs an exact contact checks against the
+    /// true paths (`engine::exact`).
+    pub candidates: Vec<(u32, u32)>,
     parent: Vec<u32>,
     local: Vec<u32>,
     force: Vec<Vec3>,

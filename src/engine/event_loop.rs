@@ -120,6 +120,9 @@ pub struct EventStatistics {
     /// Exact contacts demoted to resolved ones because a third body could
     /// reach them before they ended.
     pub exact_demoted: u64,
+    /// Exact contacts taken after a neighbour within the margins was
+    /// checked against the members' true paths (`engine::exact`).
+    pub exact_near_certified: u64,
     /// Largest cluster seen [particles].
     pub largest_cluster: u64,
     /// Popped events whose re-check failed (receding pair, dissolved cluster).
@@ -313,7 +316,7 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     /// Hard mode with cells: pairs within one interior block of the grid
     /// need no minimum image (`Grid::unwrapped_blocks`, and no periodic
     /// axis with fewer than 4 cells, where several images are tried).
-    direct_blocks: bool,
+    pub(crate) direct_blocks: bool,
     /// The event being processed (after a run: a stop at its end time).
     /// A quiet plan's sub-step counts as done once its cluster-step event
     /// would sort before this one (`cluster::QuietPlan`).

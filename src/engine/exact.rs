@@ -60,6 +60,53 @@ pub(crate) struct Window {
     pub margin: f64,
 }
 
+/// A member's lines for the certificate scan: pre-contact (position at
+/// now, velocity), post-contact (stored line at now, velocity), and the
+/// partner's post-contact line for the scan that predicts their touch.
+struct Lines {
+    pre: (Vec3, Vec3),
+    post: (Vec3, Vec3),
+    partner: Option<(Vec3, Vec3)>,
+}
+
+/// Whether the lines at separation `d` [m] and relative velocity `v`
+/// [m/s] come within `reach` [m] at some delay in [`lo`, `hi`] [s]: the
+/// least of |d + v t|² over the interval, at the clamped vertex. NaN counts
+/// as within.
+#[inline]
+fn comes_within(d: &Vec3, v: &Vec3, reach: f64, lo: f64, hi: f64) -> bool {
+    let (a, c) = (v.dot(v), d.dot(d));
+    // Most neighbours are far: |d| > reach + |v| hi, tested as
+    // |d|² > 2 (reach² + |v|² hi²) ≥ (reach + |v| hi)², can never reach.
+    if c > 2.0 * (reach * reach + a * hi * hi) {
+        return false;
+    }
+    let b = d.dot(v);
+    let t = if a > 0.0 { (-b / a).clamp(lo, hi) } else { lo };
+    let least = c - reach * reach + t * (2.0 * b + a * t);
+    let apart = least > 0.0;
+    !apart
+}
+
+/// Neighbours within the margins of a pair that are checked against the
+/// members' true paths before the pair is sent to the resolved path [–].
+const MAX_CANDIDATES: usize = 4;
+
+/// Sampled depths per half of a contact in [`EventEngine::path_clear`] [–].
+const PATH_SAMPLES: usize = 16;
+
+/// A pair at its touch, for [`EventEngine::path_clear`]: its orbit, the
+/// relative state at the touch, the centre-of-mass velocity, and each
+/// member's id, position at the touch and side (−1 for a, +1 for b:
+/// member = centre ∓ r/2).
+struct PairAtTouch<'a> {
+    orbit: &'a Orbit,
+    separation: &'a Vec3,
+    velocity: &'a Vec3,
+    centre: Vec3,
+    members: [(u32, Vec3, f64); 2],
+}
+
 /// Outcome of the certificate scan of one member.
 enum Scan {
     Clear,
@@ -87,6 +134,11 @@ impl<C: Calendar> EventEngine<C> {
         let travel = v.norm() * tau;
         let arc = orbit.peak_overlap + self.sigma * orbit.angle.abs();
         let margin = 1.05 * 0.5 * (travel.min(arc) + travel) + 1e-9 * self.sigma;
+        // Each half of the contact on its own: the first half stays within
+        // `half` of the pre-contact line, the second within `half` of the
+        // post-contact one (the swept angle is Φ/2 in each half).
+        let half_arc = orbit.peak_overlap + 0.5 * self.sigma * orbit.angle.abs();
+        let half = 1.05 * 0.25 * (travel.min(2.0 * half_arc) + travel) + 1e-9 * self.sigma;
         // (NaN-proof: a NaN margin or duration is not usable.)
         let usable = margin < self.drift_margin && tau > 0.0;
         if !usable {
@@ -109,13 +161,28 @@ impl<C: Calendar> EventEngine<C> {
         touches.clear();
         let mut split = touches.len();
         let mut clear = true;
+        let mut candidates = std::mem::take(&mut self.scratch.candidates);
+        candidates.clear();
         let scans = [
-            (i, j, line_i, wi, Some((line_j, wj))),
-            (j, i, line_j, wj, None),
+            (i, j, (pi, vi), line_i, wi, Some((line_j, wj))),
+            (j, i, (pj, vj), line_j, wj, None),
         ];
-        for (m, other, line, vel, partner) in scans {
+        for (m, other, pre, line, vel, partner) in scans {
+            let lines = Lines {
+                pre,
+                post: (line, vel),
+                partner,
+            };
             if matches!(
-                self.window_scan(m, other, &line, &vel, partner, margin, end, &mut touches),
+                self.window_scan(
+                    m,
+                    other,
+                    &lines,
+                    (margin, half),
+                    end,
+                    &mut touches,
+                    &mut candidates
+                ),
                 Scan::Blocked
             ) || !self.walls_clear(&line, &vel, margin, end)
             {
@@ -126,6 +193,22 @@ impl<C: Calendar> EventEngine<C> {
                 split = touches.len();
             }
         }
+        if clear && !candidates.is_empty() {
+            let pair = PairAtTouch {
+                orbit: &orbit,
+                separation: d,
+                velocity: v,
+                centre,
+                members: [(i, pi, -1.0), (j, pj, 1.0)],
+            };
+            clear = candidates
+                .iter()
+                .all(|&(m, k)| self.path_clear(&pair, m, k));
+            if clear {
+                self.stats.exact_near_certified += 1;
+            }
+        }
+        self.scratch.candidates = candidates;
         if !clear {
             self.scratch.touches = touches;
             return Ok(false);
@@ -205,20 +288,23 @@ impl<C: Calendar> EventEngine<C> {
         &self,
         m: u32,
         other: u32,
-        line: &Vec3,
-        vel: &Vec3,
-        partner: Option<(Vec3, Vec3)>,
-        margin: f64,
+        lines: &Lines,
+        (margin, half): (f64, f64),
         end: f64,
         touches: &mut Vec<(f64, u32)>,
+        candidates: &mut Vec<(u32, u32)>,
     ) -> Scan {
         let now = self.now;
+        let (line, vel) = (&lines.post.0, &lines.post.1);
+        let partner = lines.partner;
+        let (pre_pos, pre_vel) = lines.pre;
         let mut wrapped = *line;
         self.boundaries.wrap(&mut wrapped);
         let cell = self.grid.index(self.grid.coords_of(&wrapped));
         let mut blocked = false;
         let window = end - now;
-        self.grid.for_each_in_block(cell, |k| {
+        let direct = self.direct_blocks;
+        self.grid.for_each_in_block_split(cell, |k, interior| {
             if blocked || k == m {
                 return;
             }
@@ -245,7 +331,15 @@ impl<C: Calendar> EventEngine<C> {
                 .map_or((0.0, window), |(x, e)| (x, (e - now).max(window)));
             let other_state = &self.particles[k as usize];
             let rk = other_state.pos + other_state.vel * (now - other_state.time);
-            let d = self.nearest_image(rk - line);
+            // Inside an interior block no image is needed (`direct_blocks`).
+            let image = |x: Vec3| {
+                if direct && interior {
+                    x
+                } else {
+                    self.nearest_image(x)
+                }
+            };
+            let d = image(rk - line);
             let v = other_state.vel - vel;
             let reach = self.sigma + margin + extra;
             let delay = if self.any_small_axis {
@@ -254,24 +348,43 @@ impl<C: Calendar> EventEngine<C> {
                     near |= reach_time(d, &v, reach).is_some_and(|delay| delay <= until);
                 });
                 if near {
-                    blocked = true;
+                    // As below, with the full margin and every image.
+                    if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
+                        blocked = true;
+                        return;
+                    }
+                    candidates.push((m, k));
+                    let delay = self.touch_delay(&(d + v * window), &v);
+                    if delay.is_finite() {
+                        touches.push((end + delay, k));
+                    }
                     return;
                 }
                 self.touch_delay(&d, &v)
             } else {
-                // Within reach now, or reaching it (approaching, real roots)
-                // before `until`; the same three products serve the touch.
-                let approach = d.dot(&v);
-                let distance2 = d.dot(&d);
-                let gap = distance2 - reach * reach;
-                let speed2 = v.dot(&v);
-                let discriminant = approach * approach - speed2 * gap;
-                if gap <= 0.0
-                    || (approach < 0.0
-                        && discriminant >= 0.0
-                        && gap <= until * (-approach + discriminant.sqrt()))
-                {
-                    blocked = true;
+                // The first half against the pre-contact line, the second
+                // against the post-contact one, each with the half margin.
+                let reach = self.sigma + half + extra;
+                let dp = image(rk - pre_pos);
+                let first =
+                    comes_within(&dp, &(other_state.vel - pre_vel), reach, 0.0, 0.5 * window);
+                if first || comes_within(&d, &v, reach, 0.5 * window, until) {
+                    // A free neighbour that close is checked against the
+                    // true path of the member later (`path_clear`).
+                    if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
+                        blocked = true;
+                        return;
+                    }
+                    candidates.push((m, k));
+                    // The stored line may pass within 2R of it before the
+                    // end (only the true path is checked): predicted from
+                    // the end on, where both lines are true.
+                    let at_end = d + v * window;
+                    if let Some(delay) =
+                        predict::touch_time_squared(&at_end, &v, self.sigma_squared)
+                    {
+                        touches.push((end + delay, k));
+                    }
                     return;
                 }
                 predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
@@ -295,6 +408,52 @@ impl<C: Calendar> EventEngine<C> {
             .minimum_image((pb + vb * span) - (pa + va * span));
         let delay = self.touch_delay(&d, &(vb - va));
         delay.is_finite().then_some(end + delay)
+    }
+
+    /// Whether free particle `k` stays farther than 2R from the true path of
+    /// member `m` of the pair during its contact. The path is sampled at
+    /// [`PATH_SAMPLES`] depths per half (`Scatterer::for_each_sample`);
+    /// between two samples Δt apart, whose distances to `k` are D₁ and D₂,
+    /// the distance stays above (D₁ + D₂ − L Δt)/2 with L = |v_k| + |V| +
+    /// |v₁₂|/2 a bound on the speed of the distance (a member moves at most
+    /// at |V| + |v₁₂|/2: the relative speed never exceeds |v₁₂|).
+    fn path_clear(&self, pair: &PairAtTouch, m: u32, k: u32) -> bool {
+        let Some(scatterer) = self.scatterer.as_ref() else {
+            return false;
+        };
+        let Some(&(_, start, sign)) = pair.members.iter().find(|x| x.0 == m) else {
+            return false;
+        };
+        let now = self.now;
+        let other = self.particles[k as usize];
+        let lipschitz = other.vel.norm() + pair.centre.norm() + 0.5 * pair.velocity.norm();
+        let mut previous: Option<(f64, f64)> = None;
+        let mut clear = true;
+        scatterer.for_each_sample(
+            pair.orbit,
+            pair.separation,
+            pair.velocity,
+            PATH_SAMPLES,
+            |elapsed, r| {
+                if !clear {
+                    return;
+                }
+                let member = start + pair.centre * elapsed + (r - pair.separation) * (0.5 * sign);
+                let q = other.pos + other.vel * (now + elapsed - other.time);
+                let mut distance = f64::INFINITY;
+                self.for_each_image(&self.nearest_image(q - member), |x| {
+                    distance = distance.min(x.norm());
+                });
+                let least = match previous {
+                    Some((t, dist)) => 0.5 * (dist + distance - lipschitz * (elapsed - t)),
+                    None => distance,
+                };
+                let apart = least > self.sigma * (1.0 + 1e-9);
+                clear = apart;
+                previous = Some((elapsed, distance));
+            },
+        );
+        clear
     }
 
     /// Whether a line at `pos` (now) with velocity `vel` stays farther than
