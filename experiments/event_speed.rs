@@ -39,7 +39,10 @@
 //! one process per (ν, T*)), as cost per particle per mean free time and per
 //! contact; `cost / hard` is the ratio of on-CPU times. `--modes
 //! hard,resolved,exact` picks the rows: hard mode, the hybrid with isolated
-//! pairs in sub-steps, and with `engine.binary = "exact"`.
+//! pairs in sub-steps, and with `engine.binary = "exact"`. `--interleave K`
+//! runs the chosen modes side by side in one process instead, alternating
+//! K rounds of 8/K t_f each, and reports each mode's cost over the first
+//! mode's (the machine's speed drifts between runs; alternation cancels it).
 //!
 //! Speed is measured and reported, never asserted.
 
@@ -249,6 +252,64 @@ fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], s
 
 /// Hybrid (n_sub = 50) and hard mode on one scene, advanced by `span` mean
 /// free times each after `warm` untimed ones.
+/// The modes of `modes` on one scene, alternated in `rounds` rounds of
+/// `span / rounds` mean free times each (after `warm` t_f), so that every
+/// mode sees the same machine state: on-CPU ns per particle per t_f summed
+/// over the rounds, and the median over rounds of each mode's cost over
+/// the first mode's.
+fn run_interleaved(
+    n: usize,
+    nu: f64,
+    t_star: f64,
+    warm: f64,
+    span: f64,
+    modes: &[String],
+    rounds: usize,
+) {
+    let (_, derived, system) = scene(n, nu, "hybrid", t_star);
+    let t_f = derived.mean_free_time;
+    let soft = ContactModel::Hybrid { substeps: 50 };
+    let all = [
+        ("hard", ContactModel::Hard, false),
+        ("resolved", soft, false),
+        ("exact", soft, true),
+    ];
+    let mut engines: Vec<(&str, EventEngine)> = Vec::new();
+    for (key, model, exact) in all {
+        if modes.iter().any(|m| m == key) {
+            let mut e: EventEngine =
+                EventEngine::with_scheme(system.clone(), model, scheme(nu)).expect("engine");
+            e.set_exact_pairs(exact).expect("hybrid engine");
+            e.run_until(e.time() + warm * t_f).expect("warm");
+            drop(e.take_records());
+            engines.push((key, e));
+        }
+    }
+    let chunk = span / rounds.max(1) as f64;
+    let mut costs = vec![Vec::new(); engines.len()];
+    for _ in 0..rounds.max(1) {
+        for (k, (_, e)) in engines.iter_mut().enumerate() {
+            let cpu0 = on_cpu_ns();
+            e.run_until(e.time() + chunk * t_f).expect("run");
+            drop(e.take_records());
+            costs[k].push((on_cpu_ns() - cpu0) as f64 / (n as f64 * chunk));
+        }
+    }
+    let total = |c: &[f64]| c.iter().sum::<f64>() / c.len() as f64;
+    for (k, (key, _)) in engines.iter().enumerate() {
+        let mut ratios: Vec<f64> = costs[k].iter().zip(&costs[0]).map(|(a, b)| a / b).collect();
+        ratios.sort_by(f64::total_cmp);
+        println!(
+            "| {n} | {nu} | {t_star:e} | {key} | {rounds} | {:.1} | {:.3} | {:.3} ({:.3}–{:.3}) |",
+            total(&costs[k]),
+            total(&costs[k]) / total(&costs[0]),
+            ratios[ratios.len() / 2],
+            ratios[0],
+            ratios[ratios.len() - 1],
+        );
+    }
+}
+
 fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[String]) {
     let (_, derived, system) = scene(n, nu, "hybrid", t_star);
     let t_f = derived.mean_free_time;
@@ -356,6 +417,11 @@ struct Args {
     /// sub-steps), exact (`engine.binary = "exact"`).
     #[arg(long, value_delimiter = ',', default_values_t = ["hard".to_string(), "resolved".to_string(), "exact".to_string()])]
     modes: Vec<String>,
+    /// With `--hybrid`: alternate the modes in this many rounds inside one
+    /// process (same machine state for all) instead of running them one
+    /// after the other; 0 = off.
+    #[arg(long, default_value_t = 0)]
+    interleave: usize,
     /// Renumber the particles in cell order before the build.
     #[arg(long)]
     sort_by_cell: bool,
@@ -402,6 +468,7 @@ fn main() {
         child,
         hybrid,
         modes,
+        interleave,
         sort_by_cell: sort,
     } = args;
     if sizes.is_empty() || t_stars.is_empty() || calendars.is_empty() {
@@ -435,7 +502,17 @@ fn main() {
         };
     }
     if child {
-        if hybrid {
+        if hybrid && interleave > 0 {
+            run_interleaved(
+                sizes[0],
+                densities[0],
+                t_stars[0],
+                2.0,
+                8.0,
+                &modes,
+                interleave,
+            );
+        } else if hybrid {
             run_hybrid(sizes[0], densities[0], t_stars[0], 2.0, 4.0, &modes);
         } else {
             run_scene(sizes[0], densities[0], melt, measure, &calendars, sort);
@@ -451,6 +528,33 @@ fn main() {
             .expect("child process");
         assert!(status.success(), "child failed: {status}");
     };
+    if hybrid && interleave > 0 {
+        println!(
+            "| N | ν | T* | mode | rounds | on-CPU ns per particle per t_f | / first mode (sums) | / first mode, median of rounds (min–max) |"
+        );
+        println!("|---|---|---|---|---|---|---|---|");
+        for &n in &sizes {
+            for &nu in &densities {
+                for &t in &t_stars {
+                    spawn(vec![
+                        "--child".into(),
+                        "--hybrid".into(),
+                        "--sizes".into(),
+                        n.to_string(),
+                        "--densities".into(),
+                        nu.to_string(),
+                        "--t-stars".into(),
+                        format!("{t:e}"),
+                        "--modes".into(),
+                        modes.join(","),
+                        "--interleave".into(),
+                        interleave.to_string(),
+                    ]);
+                }
+            }
+        }
+        return;
+    }
     if hybrid {
         println!(
             "| N | ν | T* | mode | ns per particle per t_f | on-CPU ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | quiet per 100 contacts | exact per 100 contacts | largest cluster | cost / hard | on-CPU |"

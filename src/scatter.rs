@@ -571,6 +571,27 @@ mod tests {
     }
 
     #[test]
+    fn oblique_durations_match_the_recorded_integration() {
+        // notes/hybrid.md, "Measurements": on the paper's material at 2 m/s
+        // an independent fine integration found the oblique contact shorter
+        // than t_c(v_n) by 0.17 %, 0.79 % and 3.1 % at offsets 0.5 R, R, 1.6 R.
+        let constants = crate::material::Material::default().constants();
+        let r = constants.radius;
+        let s = Scatterer::new(constants.pair, 2.0 * r);
+        for (offset, shorter) in [(0.5, 0.17e-2), (1.0, 0.79e-2), (1.6, 3.1e-2)] {
+            let b = offset * r / (2.0 * r);
+            let (vn, vt) = (2.0 * (1.0 - b * b).sqrt(), 2.0 * b);
+            let o = s.orbit(vn, vt);
+            let found = 1.0 - o.duration / constants.pair.duration(vn);
+            let tolerance = if offset < 1.5 { 0.006e-2 } else { 0.06e-2 };
+            assert!(
+                (found - shorter).abs() < tolerance,
+                "offset {offset} R: {found:e}"
+            );
+        }
+    }
+
+    #[test]
     fn grazing_contacts_are_shallow_and_short() {
         let s = scatterer();
         let o = s.orbit(1e-6, 1.0);

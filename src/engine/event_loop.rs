@@ -1450,14 +1450,44 @@ impl<C: Calendar> EventEngine<C> {
             result?;
             return self.predict_cell_exit(i);
         }
+        // Hybrid: free neighbours straight from the layer's lists, as in
+        // hard mode (the same operations as `predict_pair`'s free-partner
+        // path); members and exact contacts through `predict_pair`.
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
+        let mut touches = std::mem::take(&mut self.scratch.touches);
+        touches.clear();
+        let lean = self.window_of[k] == NONE;
+        let own = self.particles[k];
+        let direct = self.direct_blocks;
+        let mut checks = 0u64;
+        let mut best = (f64::INFINITY, NONE);
         self.grid
-            .for_each_in_new_layer(to, axis, step, |j| found.push(j));
-        let result = found
-            .iter()
-            .filter(|&&j| j != i)
-            .try_for_each(|&j| self.predict_pair(i, j, f64::INFINITY));
+            .for_each_in_new_layer_split(to, axis, step, |j, interior| {
+                if j == i {
+                    return;
+                }
+                let ju = j as usize;
+                if lean && self.member_of[ju] == NONE && self.window_of[ju] == NONE {
+                    checks += 1;
+                    let limit = f64::INFINITY;
+                    if direct && interior {
+                        self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
+                    } else {
+                        self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                    }
+                } else {
+                    found.push(j);
+                }
+            });
+        self.stats.pair_checks += checks;
+        let mut result = self.push_pair_touches(i, &touches);
+        self.scratch.touches = touches;
+        if result.is_ok() {
+            result = found
+                .iter()
+                .try_for_each(|&j| self.predict_pair(i, j, f64::INFINITY));
+        }
         self.scratch.neighbours = found;
         result?;
         self.predict_cell_exit(i)
