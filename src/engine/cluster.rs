@@ -39,6 +39,42 @@ pub const STABILITY_GUARD: f64 = 4.03;
 /// sub-step (the rest covers the change of speed at the opening kick) [–].
 pub const DRIFT_GUARD: f64 = 0.8;
 
+/// Free neighbours within reach that a quiet cluster may watch (predict
+/// against at every drift) instead of giving up being quiet [–].
+pub(crate) const MAX_WATCHED: usize = 4;
+
+/// The watched neighbours collected by the quiet scans of one cluster.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Watch {
+    ids: [u32; MAX_WATCHED],
+    count: u8,
+}
+
+impl Default for Watch {
+    fn default() -> Self {
+        Self {
+            ids: [NONE; MAX_WATCHED],
+            count: 0,
+        }
+    }
+}
+
+impl Watch {
+    /// Adds `j` (once); false if full.
+    fn add(&mut self, j: u32) -> bool {
+        let n = usize::from(self.count);
+        if self.ids[..n].contains(&j) {
+            return true;
+        }
+        if n == MAX_WATCHED {
+            return false;
+        }
+        self.ids[n] = j;
+        self.count += 1;
+        true
+    }
+}
+
 /// Length of the quiet window of a simple cluster in units of t_c(v_n) [–]:
 /// a little longer than the binary contact itself (oblique contacts are
 /// shorter than t_c(v_n), see `notes/hybrid.md`).
@@ -442,7 +478,7 @@ impl<C: Calendar> EventEngine<C> {
                     Partner::Wall(w) => Some(usize::from(w)),
                     Partner::Particle(_) => None,
                 });
-                if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall)? {
+                if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall, None)? {
                     c.quiet_until = f64::NEG_INFINITY;
                 }
             }
@@ -706,8 +742,38 @@ impl<C: Calendar> EventEngine<C> {
             .members = members;
         if quiet || (!tried && self.try_quiet(slot, t)?) {
             self.stats.quiet_steps += 1;
-            let target = self.plan_quiet(slot);
-            return self.schedule(slot, target);
+            let (watch, watched) = {
+                let c = self.clusters[slot as usize].as_ref().expect("installed");
+                (c.watch, usize::from(c.watched))
+            };
+            if watched == 0 {
+                let target = self.plan_quiet(slot);
+                return self.schedule(slot, target);
+            }
+            // Quiet but for a few watched neighbours: a step at a time,
+            // predicting against those alone (nothing else can reach the
+            // members before the window ends).
+            self.schedule(slot, end)?;
+            let members = std::mem::take(
+                &mut self.clusters[slot as usize]
+                    .as_mut()
+                    .expect("installed")
+                    .members,
+            );
+            let mut result = Ok(());
+            'members: for &m in &members {
+                for &k in &watch[..watched] {
+                    result = self.predict_pair(m, k, end);
+                    if result.is_err() {
+                        break 'members;
+                    }
+                }
+            }
+            self.clusters[slot as usize]
+                .as_mut()
+                .expect("installed")
+                .members = members;
+            return result;
         }
         self.schedule(slot, end)?;
         let members = std::mem::take(
@@ -795,14 +861,17 @@ impl<C: Calendar> EventEngine<C> {
                 .members;
             ([m[0], m.get(1).copied().unwrap_or(m[0])], m.len())
         };
+        let mut watch = Watch::default();
         for &m in &members[..count] {
-            if self.quiet_scan(m, slot, t, until, margin, own_wall)? {
+            if self.quiet_scan(m, slot, t, until, margin, own_wall, Some(&mut watch))? {
                 return Ok(false);
             }
         }
         let cluster = self.clusters[slot as usize].as_mut().expect("installed");
         cluster.quiet_until = until;
         cluster.margin = margin;
+        cluster.watch = watch.ids;
+        cluster.watched = watch.count;
         self.stats.quiet_clusters += 1;
         Ok(true)
     }
@@ -827,7 +896,10 @@ impl<C: Calendar> EventEngine<C> {
     /// Whether anything can come within reach of quiet member `m` (state
     /// at `t`) before `until`: a neighbour line within 2R + `margin` (+ its
     /// own margin if quiet; such a neighbour is woken), or a wall other than
-    /// `own_wall` within R + `margin`.
+    /// `own_wall` within R + `margin`. With `watch`, free neighbours within
+    /// reach (no cluster, no exact contact) are added to it instead, up to
+    /// [`MAX_WATCHED`], and do not count.
+    #[allow(clippy::too_many_arguments)]
     fn quiet_scan(
         &mut self,
         m: u32,
@@ -836,6 +908,7 @@ impl<C: Calendar> EventEngine<C> {
         until: f64,
         margin: f64,
         own_wall: Option<usize>,
+        mut watch: Option<&mut Watch>,
     ) -> Result<bool, Error> {
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
@@ -871,6 +944,12 @@ impl<C: Calendar> EventEngine<C> {
                     .is_some_and(|delay| t + delay <= limit);
             });
             if near {
+                let free = cj == NONE && self.window_of[j as usize] == NONE;
+                if let Some(w) = watch.as_deref_mut() {
+                    if free && w.add(j) {
+                        continue;
+                    }
+                }
                 candidate = true;
                 woken = self.wake(j);
                 break;

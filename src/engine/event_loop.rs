@@ -227,6 +227,11 @@ pub(crate) struct Cluster {
     /// Sub-steps integrated ahead without events while quiet
     /// (`cluster::QuietPlan`).
     pub plan: Option<super::cluster::QuietPlan>,
+    /// Free neighbours found within reach when the cluster went quiet: it
+    /// then predicts against these alone at every drift (and plans nothing
+    /// ahead); the first `watched` entries are valid.
+    pub watch: [u32; super::cluster::MAX_WATCHED],
+    pub watched: u8,
 }
 
 impl Cluster {
@@ -241,6 +246,8 @@ impl Cluster {
             quiet_tried: false,
             scheduled: next_step,
             plan: None,
+            watch: [NONE; super::cluster::MAX_WATCHED],
+            watched: 0,
         }
     }
 }
