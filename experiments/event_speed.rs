@@ -254,7 +254,7 @@ fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], s
 /// free times each after `warm` untimed ones.
 /// The modes of `modes` on one scene, alternated in `rounds` rounds of
 /// `span / rounds` mean free times each (after `warm` t_f), so that every
-/// mode sees the same machine state: on-CPU ns per particle per t_f summed
+/// mode sees the same machine state: wall ns per particle per t_f summed
 /// over the rounds, and the median over rounds of each mode's cost over
 /// the first mode's.
 fn run_interleaved(
@@ -286,21 +286,26 @@ fn run_interleaved(
         }
     }
     let chunk = span / rounds.max(1) as f64;
+    // Wall time per chunk (the scheduler's on-CPU counter ticks too
+    // coarsely for chunks of milliseconds); the on-CPU fraction of the
+    // whole is printed to show the wall time was not shared.
     let mut costs = vec![Vec::new(); engines.len()];
+    let (cpu0, wall0) = (on_cpu_ns(), Instant::now());
     for _ in 0..rounds.max(1) {
         for (k, (_, e)) in engines.iter_mut().enumerate() {
-            let cpu0 = on_cpu_ns();
+            let start = Instant::now();
             e.run_until(e.time() + chunk * t_f).expect("run");
             drop(e.take_records());
-            costs[k].push((on_cpu_ns() - cpu0) as f64 / (n as f64 * chunk));
+            costs[k].push(start.elapsed().as_secs_f64() * 1e9 / (n as f64 * chunk));
         }
     }
+    let on_cpu = (on_cpu_ns() - cpu0) as f64 * 1e-9 / wall0.elapsed().as_secs_f64();
     let total = |c: &[f64]| c.iter().sum::<f64>() / c.len() as f64;
     for (k, (key, _)) in engines.iter().enumerate() {
         let mut ratios: Vec<f64> = costs[k].iter().zip(&costs[0]).map(|(a, b)| a / b).collect();
         ratios.sort_by(f64::total_cmp);
         println!(
-            "| {n} | {nu} | {t_star:e} | {key} | {rounds} | {:.1} | {:.3} | {:.3} ({:.3}–{:.3}) |",
+            "| {n} | {nu} | {t_star:e} | {key} | {rounds} | {:.1} | {:.3} | {:.3} ({:.3}–{:.3}) | {on_cpu:.2} |",
             total(&costs[k]),
             total(&costs[k]) / total(&costs[0]),
             ratios[ratios.len() / 2],
@@ -530,9 +535,9 @@ fn main() {
     };
     if hybrid && interleave > 0 {
         println!(
-            "| N | ν | T* | mode | rounds | on-CPU ns per particle per t_f | / first mode (sums) | / first mode, median of rounds (min–max) |"
+            "| N | ν | T* | mode | rounds | ns per particle per t_f | / first mode (sums) | / first mode, median of rounds (min–max) | on-CPU |"
         );
-        println!("|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|");
         for &n in &sizes {
             for &nu in &densities {
                 for &t in &t_stars {
