@@ -340,3 +340,79 @@ fn a_close_bystander_is_checked_against_the_true_path() {
         "the bystander was hit"
     );
 }
+
+/// Review finding (session 5): a quiet wall contact whose member crosses
+/// into the cell next to an open exact window demotes that window from
+/// inside its own sub-step; the demoted pair's new cluster must not take the
+/// slot of the cluster being stepped (it did: a panic, or with spare slots
+/// members pointing at the wrong cluster).
+#[test]
+fn a_window_demoted_from_inside_a_cluster_step_gets_its_own_slot() {
+    let constants = Material::default().constants();
+    let r = constants.radius;
+    let sigma = 2.0 * r;
+    let (l, h) = (24.1e-3, 12e-3);
+    let boundaries = Boundaries {
+        lengths: [l, l, h],
+        periodic: [true, true, false],
+        piston: None,
+    };
+    let width = l / 20.0;
+    for spare in [false, true] {
+        // A resting lattice far above keeps the grid fine (20 cells a side).
+        let mut positions = Vec::new();
+        for (ix, iy, iz) in
+            (0..16).flat_map(|x| (0..16).flat_map(move |y| (0..3).map(move |z| (x, y, z))))
+        {
+            positions.push(Vec3::new(
+                (0.75 + 1.5 * f64::from(ix)) * 1e-3,
+                (0.75 + 1.5 * f64::from(iy)) * 1e-3,
+                (7.5 + 1.5 * f64::from(iz)) * 1e-3,
+            ));
+        }
+        let mut velocities = vec![Vec3::zeros(); positions.len()];
+        let (t_wall, x_face, y0) = (1e-3, 6.0 * width, 10.5 * width);
+        // m: on the lower wall at t_wall, across x_face 0.1 ms later.
+        let (u, w) = (2.0, 0.2);
+        positions.push(Vec3::new(
+            x_face - u * (t_wall + 0.1e-3),
+            y0,
+            r + w * t_wall,
+        ));
+        velocities.push(Vec3::new(u, 0.0, -w));
+        // A head-on pair touching 0.05 ms after, two cells further on.
+        let t_pair = t_wall + 0.05e-3;
+        let (xk, zk) = (x_face + width + 0.05e-3, 0.7e-3);
+        positions.push(Vec3::new(xk, y0 - 0.5 * t_pair, zk));
+        velocities.push(Vec3::new(0.0, 0.5, 0.0));
+        positions.push(Vec3::new(xk, y0 + sigma + 0.5 * t_pair, zk));
+        velocities.push(Vec3::new(0.0, -0.5, 0.0));
+        if spare {
+            // Two earlier wall contacts far away leave spare slots.
+            positions.push(Vec3::new(0.3 * l, 0.8 * l, r + 0.5e-3));
+            velocities.push(Vec3::new(0.0, 0.0, -1.0));
+            positions.push(Vec3::new(0.8 * l, 0.3 * l, r + 0.4e-3));
+            velocities.push(Vec3::new(0.0, 0.0, -1.0));
+        }
+        let system = System {
+            constants,
+            boundaries: boundaries.clone(),
+            positions,
+            velocities,
+            time: 0.0,
+        };
+        let before: Vec3 = system.velocities.iter().sum();
+        let mut e = engine(system, 50, true);
+        e.run_until(t_wall + 1.0e-3).unwrap();
+        let s = e.statistics().clone();
+        assert!(
+            s.exact_contacts >= 1 && s.exact_demoted >= 1,
+            "spare {spare}: {s:?}"
+        );
+        let snap = e.snapshot();
+        assert!(snap.min_pair_distance_ratio() >= 1.0 - 1e-9 || e.live_clusters() > 0);
+        // Walls take momentum along z only.
+        let after: Vec3 = snap.velocities.iter().sum();
+        assert!((after.x - before.x).abs() < 1e-12 && (after.y - before.y).abs() < 1e-12);
+    }
+}

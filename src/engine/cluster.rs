@@ -462,7 +462,6 @@ impl<C: Calendar> EventEngine<C> {
         let Some(mut c) = self.clusters[cluster as usize].take() else {
             return Ok(());
         };
-        self.free_slots.push(cluster);
         self.stats.substeps += 1;
         // 1. Members to t, into their cells. A quiet member that changed
         // cell looks at its new neighbourhood (as a free particle does at a
@@ -483,6 +482,10 @@ impl<C: Calendar> EventEngine<C> {
                 }
             }
         }
+        // The slot is free for the rest of the step (reinstalled below) only
+        // now: waking a neighbour in step 1 may demote an exact contact,
+        // which installs a cluster of its own (review, session 5).
+        self.free_slots.push(cluster);
         // 2-3. Forces at t; contacts back at zero overlap while receding end.
         let mut scratch = std::mem::take(&mut self.scratch);
         scratch.force.clear();

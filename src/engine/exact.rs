@@ -360,7 +360,7 @@ impl<C: Calendar> EventEngine<C> {
                     }
                     return;
                 }
-                self.touch_delay(&d, &v)
+                self.touch_delay(&(d + v * window), &v)
             } else {
                 // The first half against the pre-contact line, the second
                 // against the post-contact one, each with the half margin.
@@ -387,10 +387,15 @@ impl<C: Calendar> EventEngine<C> {
                     }
                     return;
                 }
-                predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
+                predict::touch_time_squared(&(d + v * window), &v, self.sigma_squared)
+                    .unwrap_or(f64::INFINITY)
             };
+            // Every post-contact touch is predicted from the end of the
+            // contact on, where the stored line is the true one (the
+            // certificate keeps the true path apart before; the stored line
+            // itself is only certified for the second half).
             if delay.is_finite() {
-                touches.push((now + delay, k));
+                touches.push((end + delay, k));
             }
         });
         if blocked { Scan::Blocked } else { Scan::Clear }
@@ -518,10 +523,16 @@ impl<C: Calendar> EventEngine<C> {
             return Ok(true);
         }
         let (mut margin, mut until) = (0.0, f64::NEG_INFINITY);
-        for w in [wi, wj] {
-            if let Some(x) = self.windows.get(w as usize).and_then(|x| x.as_ref()) {
-                margin += x.margin;
-                until = until.max(x.end);
+        for (w, x) in [(wi, i), (wj, j)] {
+            if let Some(window) = self.windows.get(w as usize).and_then(|x| x.as_ref()) {
+                margin += window.margin;
+                until = until.max(window.end);
+            } else {
+                // The other may be a quiet member, straying from its line
+                // by its cluster's margin (review, session 5).
+                let (quiet, quiet_end) = self.quiet_margin(x);
+                margin += quiet;
+                until = until.max(quiet_end);
             }
         }
         let now = self.now;
