@@ -13,13 +13,18 @@
 //! straight outgoing line goes back), with 5 % to spare.
 //!
 //! The pair is taken this way only when nothing can reach it during the
-//! window: one scan per member over its neighbour block checks that no
-//! neighbour line comes within 2R + margin (+ the neighbour's own margin if
-//! it is in a window too) before t₁ and no wall within R + margin, and the
-//! same scan predicts the member's touches after the contact, so an exact
-//! contact costs about one hard-sphere collision plus the quadrature. A
-//! neighbour in a cluster, or any candidate, sends the pair to the resolved
-//! path instead (nothing has been changed by then).
+//! window. One scan per member over its neighbour block checks every
+//! neighbour line against the member's pre-contact line over the first half
+//! of the window and against its post-contact line over the second, each
+//! within 2R + `half` (the half-window bound, + the neighbour's own margin
+//! if it is in a window too), and no wall within R + margin; the same scan
+//! predicts the member's touches after the contact (from t₁ on), so an exact
+//! contact costs about one hard-sphere collision plus the quadrature. A free
+//! neighbour found that close is a candidate, checked against the member's
+//! true path sampled along the orbit ([`EventEngine::path_clear`]). A
+//! neighbour in a cluster, more than [`MAX_CANDIDATES`] candidates, a
+//! failed path check or a wall sends the pair to the resolved path instead
+//! (nothing has been changed by then).
 //!
 //! Whoever changes its line during a window re-predicts against the
 //! members with the margin ([`EventEngine::predict_pair`], the quiet scan):
