@@ -252,6 +252,16 @@ fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], s
 
 /// Hybrid (n_sub = 50) and hard mode on one scene, advanced by `span` mean
 /// free times each after `warm` untimed ones.
+/// The modes of the hybrid table: (name, model, exact isolated pairs).
+fn hybrid_modes() -> [(&'static str, ContactModel, bool); 3] {
+    let soft = ContactModel::Hybrid { substeps: 50 };
+    [
+        ("hard", ContactModel::Hard, false),
+        ("resolved", soft, false),
+        ("exact", soft, true),
+    ]
+}
+
 /// The modes of `modes` on one scene, alternated in `rounds` rounds of
 /// `span / rounds` mean free times each (after `warm` t_f), so that every
 /// mode sees the same machine state: wall ns per particle per t_f summed
@@ -268,12 +278,7 @@ fn run_interleaved(
 ) {
     let (_, derived, system) = scene(n, nu, "hybrid", t_star);
     let t_f = derived.mean_free_time;
-    let soft = ContactModel::Hybrid { substeps: 50 };
-    let all = [
-        ("hard", ContactModel::Hard, false),
-        ("resolved", soft, false),
-        ("exact", soft, true),
-    ];
+    let all = hybrid_modes();
     let mut engines: Vec<(&str, EventEngine)> = Vec::new();
     for (key, model, exact) in all {
         if modes.iter().any(|m| m == key) {
@@ -324,12 +329,7 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         load_average()
     );
     let mut hard_cost = f64::NAN;
-    let soft = ContactModel::Hybrid { substeps: 50 };
-    let all = [
-        ("hard", ContactModel::Hard, false),
-        ("resolved", soft, false),
-        ("exact", soft, true),
-    ];
+    let all = hybrid_modes();
     for (key, model, exact) in all {
         if !modes.iter().any(|m| m == key) {
             continue;
@@ -533,42 +533,22 @@ fn main() {
             .expect("child process");
         assert!(status.success(), "child failed: {status}");
     };
-    if hybrid && interleave > 0 {
-        println!(
-            "| N | ν | T* | mode | rounds | ns per particle per t_f | / first mode (sums) | / first mode, median of rounds (min–max) | on-CPU |"
-        );
-        println!("|---|---|---|---|---|---|---|---|---|");
-        for &n in &sizes {
-            for &nu in &densities {
-                for &t in &t_stars {
-                    spawn(vec![
-                        "--child".into(),
-                        "--hybrid".into(),
-                        "--sizes".into(),
-                        n.to_string(),
-                        "--densities".into(),
-                        nu.to_string(),
-                        "--t-stars".into(),
-                        format!("{t:e}"),
-                        "--modes".into(),
-                        modes.join(","),
-                        "--interleave".into(),
-                        interleave.to_string(),
-                    ]);
-                }
-            }
-        }
-        return;
-    }
     if hybrid {
-        println!(
-            "| N | ν | T* | mode | ns per particle per t_f | on-CPU ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | quiet per 100 contacts | exact per 100 contacts | largest cluster | cost / hard | on-CPU |"
-        );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        if interleave > 0 {
+            println!(
+                "| N | ν | T* | mode | rounds | ns per particle per t_f | / first mode (sums) | / first mode, median of rounds (min–max) | on-CPU |"
+            );
+            println!("|---|---|---|---|---|---|---|---|---|");
+        } else {
+            println!(
+                "| N | ν | T* | mode | ns per particle per t_f | on-CPU ns per particle per t_f | µs per contact | contacts per particle per t_f | sub-steps per contact | predictions per contact | clusters per 100 contacts | quiet per 100 contacts | exact per 100 contacts | largest cluster | cost / hard | on-CPU |"
+            );
+            println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        }
         for &n in &sizes {
             for &nu in &densities {
                 for &t in &t_stars {
-                    spawn(vec![
+                    let mut args: Vec<String> = vec![
                         "--child".into(),
                         "--hybrid".into(),
                         "--sizes".into(),
@@ -579,7 +559,11 @@ fn main() {
                         format!("{t:e}"),
                         "--modes".into(),
                         modes.join(","),
-                    ]);
+                    ];
+                    if interleave > 0 {
+                        args.extend(["--interleave".into(), interleave.to_string()]);
+                    }
+                    spawn(args);
                 }
             }
         }

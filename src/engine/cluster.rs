@@ -743,40 +743,18 @@ impl<C: Calendar> EventEngine<C> {
             .as_mut()
             .expect("installed")
             .members = members;
+        // Quiet: nothing but the watched neighbours (if any) can reach the
+        // members before the window ends.
+        let mut watch = None;
         if quiet || (!tried && self.try_quiet(slot, t)?) {
             self.stats.quiet_steps += 1;
-            let (watch, watched) = {
-                let c = self.clusters[slot as usize].as_ref().expect("installed");
-                (c.watch, usize::from(c.watched))
-            };
-            if watched == 0 {
+            let c = self.clusters[slot as usize].as_ref().expect("installed");
+            if c.watched == 0 {
                 let target = self.plan_quiet(slot);
                 return self.schedule(slot, target);
             }
-            // Quiet but for a few watched neighbours: a step at a time,
-            // predicting against those alone (nothing else can reach the
-            // members before the window ends).
-            self.schedule(slot, end)?;
-            let members = std::mem::take(
-                &mut self.clusters[slot as usize]
-                    .as_mut()
-                    .expect("installed")
-                    .members,
-            );
-            let mut result = Ok(());
-            'members: for &m in &members {
-                for &k in &watch[..watched] {
-                    result = self.predict_pair(m, k, end);
-                    if result.is_err() {
-                        break 'members;
-                    }
-                }
-            }
-            self.clusters[slot as usize]
-                .as_mut()
-                .expect("installed")
-                .members = members;
-            return result;
+            // A step at a time, predicting against the watched alone.
+            watch = Some((c.watch, usize::from(c.watched)));
         }
         self.schedule(slot, end)?;
         let members = std::mem::take(
@@ -786,10 +764,20 @@ impl<C: Calendar> EventEngine<C> {
                 .members,
         );
         let mut result = Ok(());
-        for &m in &members {
-            result = self.predict_all(m, end);
+        'members: for &m in &members {
+            match &watch {
+                None => result = self.predict_all(m, end),
+                Some((ids, count)) => {
+                    for &k in &ids[..*count] {
+                        result = self.predict_pair(m, k, end);
+                        if result.is_err() {
+                            break;
+                        }
+                    }
+                }
+            }
             if result.is_err() {
-                break;
+                break 'members;
             }
         }
         self.clusters[slot as usize]

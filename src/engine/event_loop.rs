@@ -846,6 +846,26 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
+    /// Delay [s] until free particle `j` touches the free line `own` (state
+    /// at `now`), ∞ if never: the lean pair check of hard mode and of the
+    /// hybrid's free partners. `IMAGE` as in [`Self::free_touch`].
+    #[inline(always)]
+    fn free_delay<const IMAGE: bool>(&self, own: &ParticleState, j: u32) -> f64 {
+        let other = &self.particles[j as usize];
+        let rj = other.pos + other.vel * (self.now - other.time);
+        let d = if IMAGE {
+            self.nearest_image(rj - own.pos)
+        } else {
+            rj - own.pos
+        };
+        let v = other.vel - own.vel;
+        if self.any_small_axis {
+            self.touch_delay(&d, &v)
+        } else {
+            predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
+        }
+    }
+
     /// Hard mode, one candidate pair (free particles `own`, state at `now`,
     /// and `j`): with `earliest_only` the touch replaces `best` (time [s],
     /// partner) if it comes first (a tie goes to the lower partner id, the
@@ -861,19 +881,7 @@ impl<C: Calendar> EventEngine<C> {
         best: &mut (f64, u32),
         touches: &mut Vec<(f64, u32)>,
     ) {
-        let other = &self.particles[j as usize];
-        let rj = other.pos + other.vel * (self.now - other.time);
-        let d = if IMAGE {
-            self.nearest_image(rj - own.pos)
-        } else {
-            rj - own.pos
-        };
-        let v = other.vel - own.vel;
-        let delay = if self.any_small_axis {
-            self.touch_delay(&d, &v)
-        } else {
-            predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
-        };
+        let delay = self.free_delay::<IMAGE>(own, j);
         if delay.is_finite() {
             let t = self.now + delay;
             if t <= limit {
@@ -1055,15 +1063,7 @@ impl<C: Calendar> EventEngine<C> {
             // operations as the general path below, bit for bit: tested
             // nearest image, same quadratic).
             let own = self.particles[ui];
-            let other = &self.particles[uj];
-            let rj = other.pos + other.vel * (self.now - other.time);
-            let d = self.nearest_image(rj - own.pos);
-            let v = other.vel - own.vel;
-            let delay = if self.any_small_axis {
-                self.touch_delay(&d, &v)
-            } else {
-                predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
-            };
+            let delay = self.free_delay::<true>(&own, j);
             if delay.is_finite() {
                 let t = self.now + delay;
                 if t <= limit {
@@ -1741,8 +1741,8 @@ impl<C: Calendar> EventEngine<C> {
         let mut velocities: Vec<Vec3> = self.particles.iter().map(|p| p.vel).collect();
         // Members of exact contacts: their true state inside the contact.
         for w in self.windows.iter().flatten() {
-            for m in [w.a, w.b] {
-                if let Some((p, v)) = self.window_state(m) {
+            if let Some(point) = self.window_point(w) {
+                for (m, p, v) in w.members_at(&point, t - w.start) {
                     positions[m as usize] = p;
                     velocities[m as usize] = v;
                 }

@@ -40,7 +40,7 @@ use crate::Vec3;
 use crate::error::Error;
 use crate::event::predict::{self, Side};
 use crate::event::{Calendar, Event, EventKind};
-use crate::scatter::Orbit;
+use crate::scatter::{Orbit, OrbitPoint};
 
 /// A binary contact taken by its exact outcome, still inside its window.
 #[derive(Debug, Clone, Copy)]
@@ -63,6 +63,29 @@ pub(crate) struct Window {
     /// Largest distance of a member's true path from its stored line
     /// during the window [m].
     pub margin: f64,
+}
+
+impl Window {
+    /// (id, position [m], velocity [m/s]) of both members `elapsed` [s]
+    /// after the touch, the contact being at relative state `point`:
+    /// centre of mass on its line, members at ∓ r/2 from it.
+    pub(crate) fn members_at(&self, point: &OrbitPoint, elapsed: f64) -> [(u32, Vec3, Vec3); 2] {
+        let shift = (point.separation - self.separation) * 0.5;
+        let drift = self.centre_velocity * elapsed;
+        let half = point.velocity * 0.5;
+        [
+            (
+                self.a,
+                self.pos_a + drift - shift,
+                self.centre_velocity - half,
+            ),
+            (
+                self.b,
+                self.pos_b + drift + shift,
+                self.centre_velocity + half,
+            ),
+        ]
+    }
 }
 
 /// A member's lines for the certificate scan: pre-contact (position at
@@ -219,14 +242,8 @@ impl<C: Calendar> EventEngine<C> {
             return Ok(false);
         }
         // Commit: both members on their post-contact lines.
-        for (m, line, vel) in [(i, line_i, wi), (j, line_j, wj)] {
-            let p = &mut self.particles[m as usize];
-            p.pos = line;
-            p.vel = vel;
-            p.time = now;
-            self.rebin(m);
-            self.calendar.invalidate(m);
-        }
+        self.restart(i, line_i, wi);
+        self.restart(j, line_j, wj);
         let slot = match self.free_windows.pop() {
             Some(s) => s,
             None => {
@@ -572,33 +589,11 @@ impl<C: Calendar> EventEngine<C> {
         self.window_of[w.b as usize] = NONE;
         self.stats.exact_demoted += 1;
         let now = self.now;
-        let elapsed = now - w.start;
         let point = self
-            .scatterer
-            .as_ref()
-            .expect("windows exist only with the exact operator")
-            .state_at(&w.orbit, &w.separation, &w.velocity, elapsed);
-        let shift = (point.separation - w.separation) * 0.5;
-        let drift = w.centre_velocity * elapsed;
-        let states = [
-            (
-                w.a,
-                w.pos_a + drift - shift,
-                w.centre_velocity - point.velocity * 0.5,
-            ),
-            (
-                w.b,
-                w.pos_b + drift + shift,
-                w.centre_velocity + point.velocity * 0.5,
-            ),
-        ];
-        for (m, pos, vel) in states {
-            let p = &mut self.particles[m as usize];
-            p.pos = pos;
-            p.vel = vel;
-            p.time = now;
-            self.rebin(m);
-            self.calendar.invalidate(m);
+            .window_point(&w)
+            .expect("windows exist only with the exact operator");
+        for (m, pos, vel) in w.members_at(&point, now - w.start) {
+            self.restart(m, pos, vel);
         }
         self.virial += point.virial_so_far;
         let slot = self.new_cluster(w.a, Some(w.b));
@@ -662,31 +657,21 @@ impl<C: Calendar> EventEngine<C> {
         Ok(())
     }
 
-    /// The exact state (position, velocity) of `i` at now if it is inside a
-    /// window.
-    pub(crate) fn window_state(&self, i: u32) -> Option<(Vec3, Vec3)> {
-        let w = self
-            .windows
-            .get(self.window_of[i as usize] as usize)?
-            .as_ref()?;
-        let elapsed = self.now - w.start;
-        let point =
-            self.scatterer
-                .as_ref()?
-                .state_at(&w.orbit, &w.separation, &w.velocity, elapsed);
-        let shift = (point.separation - w.separation) * 0.5;
-        let drift = w.centre_velocity * elapsed;
-        Some(if i == w.a {
-            (
-                w.pos_a + drift - shift,
-                w.centre_velocity - point.velocity * 0.5,
-            )
-        } else {
-            (
-                w.pos_b + drift + shift,
-                w.centre_velocity + point.velocity * 0.5,
-            )
-        })
+    /// The relative state of window `w`'s contact at now.
+    pub(crate) fn window_point(&self, w: &Window) -> Option<OrbitPoint> {
+        let s = self.scatterer.as_ref()?;
+        Some(s.state_at(&w.orbit, &w.separation, &w.velocity, self.now - w.start))
+    }
+
+    /// Puts `m` on the line through `pos` [m] with velocity `vel` [m/s] at
+    /// now: its cell, and its old events stale.
+    fn restart(&mut self, m: u32, pos: Vec3, vel: Vec3) {
+        let p = &mut self.particles[m as usize];
+        p.pos = pos;
+        p.vel = vel;
+        p.time = self.now;
+        self.rebin(m);
+        self.calendar.invalidate(m);
     }
 
     /// Σ over open windows of (elastic energy now [J], virial so far [J s]).
