@@ -41,6 +41,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::grid::Grid;
+use super::prefetch::prefetch;
 use super::shells::{self, Shells};
 use crate::Vec3;
 use crate::error::Error;
@@ -58,6 +59,10 @@ pub const MAX_LINKS: usize = 16;
 
 /// Events processed between two re-basings of the clock, per particle [–].
 const REBASE_EVENTS_PER_PARTICLE: u64 = 64;
+
+/// Front entries of the calendar whose particles are prefetched before each
+/// event ([`EventEngine::prefetch_next`]) [–].
+const PREFETCH_RANKS: usize = 1;
 
 /// Consecutive events at one instant after which the engine reports a
 /// round-off loop instead of spinning [–].
@@ -811,7 +816,11 @@ impl<C: Calendar> EventEngine<C> {
         let own = self.particles[i as usize];
         match &self.shells {
             Some(shells) => {
-                for &j in shells.neighbours(i) {
+                let list = shells.neighbours(i);
+                for &j in list {
+                    prefetch(&self.particles[j as usize]);
+                }
+                for &j in list {
                     checks += 1;
                     self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
                 }
@@ -820,8 +829,11 @@ impl<C: Calendar> EventEngine<C> {
                 // The common interior case needs no minimum image
                 // (`direct_blocks`).
                 let direct = self.direct_blocks;
-                self.grid
-                    .for_each_in_block_split(self.grid.cell_of[i as usize], |j, interior| {
+                let ahead = |h: u32| prefetch(&self.particles[h as usize]);
+                self.grid.for_each_in_block_split(
+                    self.grid.cell_of[i as usize],
+                    ahead,
+                    |j, interior| {
                         if j != i {
                             checks += 1;
                             if direct && interior {
@@ -830,7 +842,8 @@ impl<C: Calendar> EventEngine<C> {
                                 self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
                             }
                         }
-                    });
+                    },
+                );
             }
         }
         self.stats.pair_checks += checks;
@@ -1272,6 +1285,7 @@ impl<C: Calendar> EventEngine<C> {
             match next {
                 Some(event) if event.time <= local_end => {
                     let event = self.calendar.pop().expect("peeked event");
+                    self.prefetch_next();
                     self.process(event)?;
                 }
                 _ => break,
@@ -1312,6 +1326,7 @@ impl<C: Calendar> EventEngine<C> {
             let Some(event) = self.calendar.pop() else {
                 break;
             };
+            self.prefetch_next();
             self.process(event)?;
             if self.lazy_pending > 0 && self.events_since_rebase + self.lazy_pending >= threshold {
                 self.cancel_all_plans()?;
@@ -1324,6 +1339,32 @@ impl<C: Calendar> EventEngine<C> {
         self.exact_rebase = false;
         self.stats.loop_seconds += start.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Starts loading what the calendar's front event will read (its
+    /// particles' states and neighbour lists) while the current event is
+    /// processed; a hint only, nothing changes.
+    #[inline]
+    fn prefetch_next(&self) {
+        let ahead = |p: u32| {
+            if let Some(state) = self.particles.get(p as usize) {
+                prefetch(state);
+                if let Some(shells) = &self.shells {
+                    prefetch(shells.list_head(p));
+                }
+            }
+        };
+        for rank in 0..PREFETCH_RANKS {
+            let Some(next) = self.calendar.front_hint(rank) else {
+                return;
+            };
+            if let Some(owner) = next.particle {
+                ahead(owner);
+            }
+            if let EventKind::PairTouch { partner, .. } = next.kind {
+                ahead(partner);
+            }
+        }
     }
 
     fn process(&mut self, event: Event) -> Result<(), Error> {
@@ -1439,8 +1480,9 @@ impl<C: Calendar> EventEngine<C> {
             let mut checks = 0u64;
             let own = self.particles[i as usize];
             let direct = self.direct_blocks;
+            let ahead = |h: u32| prefetch(&self.particles[h as usize]);
             self.grid
-                .for_each_in_new_layer_split(to, axis, step, |j, interior| {
+                .for_each_in_new_layer_split(to, axis, step, ahead, |j, interior| {
                     if j != i {
                         checks += 1;
                         let limit = f64::INFINITY;
@@ -1469,8 +1511,9 @@ impl<C: Calendar> EventEngine<C> {
         let direct = self.direct_blocks;
         let mut checks = 0u64;
         let mut best = (f64::INFINITY, NONE);
+        let ahead = |h: u32| prefetch(&self.particles[h as usize]);
         self.grid
-            .for_each_in_new_layer_split(to, axis, step, |j, interior| {
+            .for_each_in_new_layer_split(to, axis, step, ahead, |j, interior| {
                 if j == i {
                     return;
                 }
@@ -1544,6 +1587,17 @@ impl<C: Calendar> EventEngine<C> {
                 });
                 self.calendar.invalidate(i);
                 self.calendar.invalidate(j);
+                // j's neighbours load while i's are predicted.
+                match &self.shells {
+                    Some(shells) => {
+                        for &k in shells.neighbours(j) {
+                            prefetch(&self.particles[k as usize]);
+                        }
+                    }
+                    None => self.grid.block_heads(self.grid.cell_of[j as usize], |h| {
+                        prefetch(&self.particles[h as usize]);
+                    }),
+                }
                 self.predict_all(i, f64::INFINITY)?;
                 self.predict_all(j, f64::INFINITY)
             }

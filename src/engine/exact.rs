@@ -326,100 +326,105 @@ impl<C: Calendar> EventEngine<C> {
         let mut blocked = false;
         let window = end - now;
         let direct = self.direct_blocks;
-        self.grid.for_each_in_block_split(cell, |k, interior| {
-            if blocked || k == m {
-                return;
-            }
-            if k == other {
-                // The partner: no certificate (their lines are the contact),
-                // but its touches through other periodic images after the
-                // contact are predicted (the stored lines overlap and recede
-                // in the nearest one).
-                if let Some((other_line, other_vel)) = partner {
-                    if let Some(t) = self.partner_touch(line, vel, &other_line, &other_vel, end) {
-                        touches.push((t, k));
-                    }
+        self.grid.for_each_in_block_split(
+            cell,
+            |_| {},
+            |k, interior| {
+                if blocked || k == m {
+                    return;
                 }
-                return;
-            }
-            if self.member_of[k as usize] != NONE {
-                blocked = true;
-                return;
-            }
-            // A neighbour in a window of its own: its margin too, up to the
-            // later of the two ends (its line is exact only after its own).
-            let (extra, until) = self
-                .window_margin(k)
-                .map_or((0.0, window), |(x, e)| (x, (e - now).max(window)));
-            let other_state = &self.particles[k as usize];
-            let rk = other_state.pos + other_state.vel * (now - other_state.time);
-            // Inside an interior block no image is needed (`direct_blocks`).
-            let image = |x: Vec3| {
-                if direct && interior {
-                    x
+                if k == other {
+                    // The partner: no certificate (their lines are the contact),
+                    // but its touches through other periodic images after the
+                    // contact are predicted (the stored lines overlap and recede
+                    // in the nearest one).
+                    if let Some((other_line, other_vel)) = partner {
+                        if let Some(t) = self.partner_touch(line, vel, &other_line, &other_vel, end)
+                        {
+                            touches.push((t, k));
+                        }
+                    }
+                    return;
+                }
+                if self.member_of[k as usize] != NONE {
+                    blocked = true;
+                    return;
+                }
+                // A neighbour in a window of its own: its margin too, up to the
+                // later of the two ends (its line is exact only after its own).
+                let (extra, until) = self
+                    .window_margin(k)
+                    .map_or((0.0, window), |(x, e)| (x, (e - now).max(window)));
+                let other_state = &self.particles[k as usize];
+                let rk = other_state.pos + other_state.vel * (now - other_state.time);
+                // Inside an interior block no image is needed (`direct_blocks`).
+                let image = |x: Vec3| {
+                    if direct && interior {
+                        x
+                    } else {
+                        self.nearest_image(x)
+                    }
+                };
+                let d = image(rk - line);
+                let v = other_state.vel - vel;
+                let reach = self.sigma + margin + extra;
+                let delay = if self.any_small_axis {
+                    let mut near = false;
+                    self.for_each_image(&d, |d| {
+                        near |= reach_time(d, &v, reach).is_some_and(|delay| delay <= until);
+                    });
+                    if near {
+                        // As below, with the full margin and every image.
+                        if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
+                            blocked = true;
+                            return;
+                        }
+                        candidates.push((m, k));
+                        let delay = self.touch_delay(&(d + v * window), &v);
+                        if delay.is_finite() {
+                            touches.push((end + delay, k));
+                        }
+                        return;
+                    }
+                    self.touch_delay(&(d + v * window), &v)
                 } else {
-                    self.nearest_image(x)
-                }
-            };
-            let d = image(rk - line);
-            let v = other_state.vel - vel;
-            let reach = self.sigma + margin + extra;
-            let delay = if self.any_small_axis {
-                let mut near = false;
-                self.for_each_image(&d, |d| {
-                    near |= reach_time(d, &v, reach).is_some_and(|delay| delay <= until);
-                });
-                if near {
-                    // As below, with the full margin and every image.
-                    if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
-                        blocked = true;
+                    // The first half against the pre-contact line, the second
+                    // against the post-contact one, each with the half margin.
+                    let reach = self.sigma + half + extra;
+                    let dp = image(rk - pre_pos);
+                    let first =
+                        comes_within(&dp, &(other_state.vel - pre_vel), reach, 0.0, 0.5 * window);
+                    if first || comes_within(&d, &v, reach, 0.5 * window, until) {
+                        // A free neighbour that close is checked against the
+                        // true path of the member later (`path_clear`).
+                        if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
+                            blocked = true;
+                            return;
+                        }
+                        candidates.push((m, k));
+                        // The stored line may pass within 2R of it before the
+                        // end (only the true path is checked): predicted from
+                        // the end on, where both lines are true.
+                        let at_end = d + v * window;
+                        if let Some(delay) =
+                            predict::touch_time_squared(&at_end, &v, self.sigma_squared)
+                        {
+                            touches.push((end + delay, k));
+                        }
                         return;
                     }
-                    candidates.push((m, k));
-                    let delay = self.touch_delay(&(d + v * window), &v);
-                    if delay.is_finite() {
-                        touches.push((end + delay, k));
-                    }
-                    return;
+                    predict::touch_time_squared(&(d + v * window), &v, self.sigma_squared)
+                        .unwrap_or(f64::INFINITY)
+                };
+                // Every post-contact touch is predicted from the end of the
+                // contact on, where the stored line is the true one (the
+                // certificate keeps the true path apart before; the stored line
+                // itself is only certified for the second half).
+                if delay.is_finite() {
+                    touches.push((end + delay, k));
                 }
-                self.touch_delay(&(d + v * window), &v)
-            } else {
-                // The first half against the pre-contact line, the second
-                // against the post-contact one, each with the half margin.
-                let reach = self.sigma + half + extra;
-                let dp = image(rk - pre_pos);
-                let first =
-                    comes_within(&dp, &(other_state.vel - pre_vel), reach, 0.0, 0.5 * window);
-                if first || comes_within(&d, &v, reach, 0.5 * window, until) {
-                    // A free neighbour that close is checked against the
-                    // true path of the member later (`path_clear`).
-                    if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
-                        blocked = true;
-                        return;
-                    }
-                    candidates.push((m, k));
-                    // The stored line may pass within 2R of it before the
-                    // end (only the true path is checked): predicted from
-                    // the end on, where both lines are true.
-                    let at_end = d + v * window;
-                    if let Some(delay) =
-                        predict::touch_time_squared(&at_end, &v, self.sigma_squared)
-                    {
-                        touches.push((end + delay, k));
-                    }
-                    return;
-                }
-                predict::touch_time_squared(&(d + v * window), &v, self.sigma_squared)
-                    .unwrap_or(f64::INFINITY)
-            };
-            // Every post-contact touch is predicted from the end of the
-            // contact on, where the stored line is the true one (the
-            // certificate keeps the true path apart before; the stored line
-            // itself is only certified for the second half).
-            if delay.is_finite() {
-                touches.push((end + delay, k));
-            }
-        });
+            },
+        );
         if blocked { Scan::Blocked } else { Scan::Clear }
     }
 

@@ -108,22 +108,45 @@ impl Grid {
     /// `index` (cells in the order of [`Self::for_each_neighbour_cell`]).
     #[inline]
     pub fn for_each_in_block(&self, index: u32, mut f: impl FnMut(u32)) {
-        self.for_each_in_block_split(index, |j, _| f(j));
+        self.for_each_in_block_split(index, |_| {}, |j, _| f(j));
     }
 
     /// [`Self::for_each_in_block`] telling `f` whether the block is one
     /// cell inside every face (no cell of it wraps, see
     /// [`Self::unwrapped_blocks`]); the flag is a constant in each of the
-    /// two loops, so an inlined `f` can branch on it for free.
+    /// two loops, so an inlined `f` can branch on it for free. In that
+    /// interior case `ahead` is first called with the first particle of
+    /// every occupied cell (to prefetch what `f` will read).
     #[inline]
-    pub fn for_each_in_block_split(&self, index: u32, mut f: impl FnMut(u32, bool)) {
+    pub fn for_each_in_block_split(
+        &self,
+        index: u32,
+        ahead: impl FnMut(u32),
+        mut f: impl FnMut(u32, bool),
+    ) {
         let c = self.coords(index);
         if self.interior(c) {
-            self.walk_cells(index, &self.block_offsets, |j| f(j, true));
+            self.walk_cells(index, &self.block_offsets, ahead, |j| f(j, true));
         } else {
             self.for_each_neighbour_cell(index, |cell| {
                 self.for_each_in_cell(cell, |j| f(j, false))
             });
+        }
+    }
+
+    /// Calls `ahead` with the first particle of every occupied cell of the
+    /// block around `index` if that block is one cell inside every face
+    /// (nothing otherwise): a prefetch hint for a walk that comes later.
+    #[inline]
+    pub fn block_heads(&self, index: u32, mut ahead: impl FnMut(u32)) {
+        if self.interior(self.coords(index)) {
+            let base = i64::from(index);
+            for &o in &self.block_offsets {
+                let h = self.head[(base + o) as usize];
+                if h != NONE {
+                    ahead(h);
+                }
+            }
         }
     }
 
@@ -132,9 +155,16 @@ impl Grid {
     /// the occupied cells (a fixed-count loop without branches), so that
     /// only occupied cells cost a data-dependent branch: in a gas most
     /// cells are empty (81 % at ν = 0.1), and a branch per cell on its
-    /// head was the engine's most mispredicted one.
+    /// head was the engine's most mispredicted one. `ahead` gets the head
+    /// of every occupied cell before `f` gets any particle.
     #[inline(always)]
-    fn walk_cells<const K: usize>(&self, index: u32, offsets: &[i64; K], mut f: impl FnMut(u32)) {
+    fn walk_cells<const K: usize>(
+        &self,
+        index: u32,
+        offsets: &[i64; K],
+        mut ahead: impl FnMut(u32),
+        mut f: impl FnMut(u32),
+    ) {
         const { assert!(K <= 32, "one bit per cell in a u32") };
         let base = i64::from(index);
         let mut heads = [NONE; K];
@@ -143,6 +173,11 @@ impl Grid {
             let h = self.head[(base + o) as usize];
             heads[k] = h;
             occupied |= u32::from(h != NONE) << k;
+        }
+        let mut rest = occupied;
+        while rest != 0 {
+            ahead(heads[rest.trailing_zeros() as usize]);
+            rest &= rest - 1;
         }
         while occupied != 0 {
             let k = occupied.trailing_zeros() as usize;
@@ -172,17 +207,19 @@ impl Grid {
     /// [`Self::for_each_new_neighbour_cell`].
     #[inline]
     pub fn for_each_in_new_layer(&self, to: u32, axis: usize, step: i64, mut f: impl FnMut(u32)) {
-        self.for_each_in_new_layer_split(to, axis, step, |j, _| f(j));
+        self.for_each_in_new_layer_split(to, axis, step, |_| {}, |j, _| f(j));
     }
 
     /// [`Self::for_each_in_new_layer`] telling `f` whether `to` is one cell
-    /// inside every face (its block, the layer included, does not wrap).
+    /// inside every face (its block, the layer included, does not wrap);
+    /// `ahead` as in [`Self::for_each_in_block_split`].
     #[inline]
     pub fn for_each_in_new_layer_split(
         &self,
         to: u32,
         axis: usize,
         step: i64,
+        ahead: impl FnMut(u32),
         mut f: impl FnMut(u32, bool),
     ) {
         let c = self.coords(to);
@@ -190,7 +227,7 @@ impl Grid {
             // `to` is one cell inside every face, so the layer one cell
             // further along `axis` needs no wrapping either.
             let offsets = &self.layer_offsets[2 * axis + usize::from(step > 0)];
-            self.walk_cells(to, offsets, |j| f(j, true));
+            self.walk_cells(to, offsets, ahead, |j| f(j, true));
         } else {
             self.for_each_new_neighbour_cell(to, axis, step, |cell| {
                 self.for_each_in_cell(cell, |j| f(j, false))

@@ -16,6 +16,7 @@ pub mod event_driver;
 pub mod event_loop;
 pub mod exact;
 pub mod grid;
+mod prefetch;
 pub mod shells;
 pub mod summary;
 

@@ -25,6 +25,7 @@
 //! compression).
 
 use super::grid::Grid;
+use super::prefetch::prefetch;
 use crate::Vec3;
 use crate::system::Boundaries;
 
@@ -116,6 +117,12 @@ impl Shells {
         &self.list[start..start + self.count[i as usize] as usize]
     }
 
+    /// The first line of `i`'s list (a prefetch target).
+    #[inline]
+    pub(crate) fn list_head(&self, i: u32) -> &u32 {
+        &self.list[i as usize * self.stride]
+    }
+
     /// Whether the centres of `i` and `j` are within reach.
     #[inline]
     fn near(&self, boundaries: &Boundaries, i: u32, j: u32) -> bool {
@@ -187,6 +194,9 @@ impl Shells {
                 }
             });
         });
+        for &j in &found {
+            prefetch(&self.centre[j as usize]);
+        }
         for &j in &found {
             if self.near(boundaries, i, j) {
                 self.push(i, j);

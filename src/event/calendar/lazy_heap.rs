@@ -489,6 +489,15 @@ impl Calendar for LazyHeap {
         }
     }
 
+    /// Heap position `rank`: 0 the top, 1–4 its children (one of which is
+    /// the second event unless a bucket opens first).
+    #[inline]
+    fn front_hint(&self, rank: usize) -> Option<&Event> {
+        self.nodes
+            .get(rank)
+            .map(|node| &self.slab[node.slot as usize])
+    }
+
     fn stored(&self) -> usize {
         self.nodes.len()
             + self
