@@ -789,6 +789,9 @@ impl<C: Calendar> EventEngine<C> {
         found.clear();
         self.grid.for_each_in_block(cell, |j| found.push(j));
         for &j in &found {
+            prefetch(&self.particles[j as usize]);
+        }
+        for &j in &found {
             if j != i {
                 self.predict_pair(i, j, limit)?;
             }

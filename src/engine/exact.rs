@@ -36,6 +36,7 @@
 //! undisturbed window: it records the contact and adds its virial.
 
 use super::event_loop::{ContactRecord, EventEngine, NONE, Partner, reach_time};
+use super::prefetch::prefetch;
 use crate::Vec3;
 use crate::error::Error;
 use crate::event::predict::{self, Side};
@@ -328,7 +329,7 @@ impl<C: Calendar> EventEngine<C> {
         let direct = self.direct_blocks;
         self.grid.for_each_in_block_split(
             cell,
-            |_| {},
+            |h| prefetch(&self.particles[h as usize]),
             |k, interior| {
                 if blocked || k == m {
                     return;

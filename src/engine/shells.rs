@@ -165,9 +165,10 @@ impl Shells {
     }
 
     /// Moves `i`'s centre to `position` (wrapped; `i` already re-binned at
-    /// it in `grid`) and rebuilds its list, updating its old and new
-    /// neighbours' lists; `added` receives the neighbours that were not in
-    /// the old list.
+    /// it in `grid`) and rebuilds its list, updating the lists of the
+    /// neighbours it lost and gained (those it keeps are not touched: most
+    /// of them, and each is a cache line elsewhere in memory); `added`
+    /// receives the gained ones.
     pub fn rebuild(
         &mut self,
         boundaries: &Boundaries,
@@ -179,31 +180,39 @@ impl Shells {
         let mut old = std::mem::take(&mut self.old);
         old.clear();
         old.extend_from_slice(self.neighbours(i));
-        for &j in &old {
-            self.remove(j, i);
-        }
-        self.count[i as usize] = 0;
         self.centre[i as usize] = position;
         // Gathered first: the grid is borrowed while the lists change.
         let mut found = std::mem::take(&mut self.found);
         found.clear();
-        grid.for_each_neighbour_cell(grid.cell_of[i as usize], |c| {
-            grid.for_each_in_cell(c, |j| {
-                if j != i {
-                    found.push(j);
-                }
-            });
+        grid.for_each_in_block(grid.cell_of[i as usize], |j| {
+            if j != i {
+                found.push(j);
+            }
         });
         for &j in &found {
             prefetch(&self.centre[j as usize]);
         }
-        for &j in &found {
+        // The new list first (kept in `found`), then the differences.
+        let mut kept = 0;
+        for k in 0..found.len() {
+            let j = found[k];
             if self.near(boundaries, i, j) {
-                self.push(i, j);
+                found[kept] = j;
+                kept += 1;
+            }
+        }
+        found.truncate(kept);
+        for &j in &old {
+            if !found.contains(&j) {
+                self.remove(j, i);
+            }
+        }
+        self.count[i as usize] = 0;
+        for &j in &found {
+            self.push(i, j);
+            if !old.contains(&j) {
                 self.push(j, i);
-                if !old.contains(&j) {
-                    added.push(j);
-                }
+                added.push(j);
             }
         }
         self.found = found;
