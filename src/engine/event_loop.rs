@@ -715,6 +715,11 @@ impl<C: Calendar> EventEngine<C> {
             if let Some(cluster) = self.clusters[c as usize].as_mut() {
                 if cluster.quiet_until > f64::NEG_INFINITY {
                     self.stats.quiet_woken += 1;
+                    // Tried again at the next step, with the waker's new
+                    // line in the scan (watched if it is free and there is
+                    // room): otherwise one neighbour's change of line left
+                    // the cluster predicting every drift to its end.
+                    cluster.quiet_tried = false;
                 }
                 cluster.quiet_until = f64::NEG_INFINITY;
             }
