@@ -478,7 +478,10 @@ impl<C: Calendar> EventEngine<C> {
                     Partner::Particle(_) => None,
                 });
                 if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall, None)? {
+                    // Tried again at the next step, where the new
+                    // neighbourhood may be watched (as after a wake).
                     c.quiet_until = f64::NEG_INFINITY;
+                    c.quiet_tried = false;
                 }
             }
         }
