@@ -156,6 +156,7 @@ fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
         pair_checks: b.pair_checks - a.pair_checks,
         quiet_clusters: b.quiet_clusters - a.quiet_clusters,
         quiet_steps: b.quiet_steps - a.quiet_steps,
+        quiet_many: b.quiet_many - a.quiet_many,
         quiet_woken: b.quiet_woken - a.quiet_woken,
         exact_contacts: b.exact_contacts - a.exact_contacts,
         exact_demoted: b.exact_demoted - a.exact_demoted,

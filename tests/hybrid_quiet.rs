@@ -5,7 +5,7 @@ use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
 use softgran::scene::Scene;
 
-fn run(quiet: bool, nu: f64, t_star: f64) -> (Vec<u64>, usize, u64) {
+fn run(quiet: bool, nu: f64, t_star: f64) -> (Vec<u64>, usize, u64, u64) {
     let text = format!(
         "version = 1\n[box]\nn_particles = 600\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = 11"
     );
@@ -27,14 +27,22 @@ fn run(quiet: bool, nu: f64, t_star: f64) -> (Vec<u64>, usize, u64) {
         bits,
         engine.take_records().len(),
         engine.statistics().pair_checks,
+        engine.statistics().quiet_many,
     )
 }
 
 #[test]
 fn quiet_pairs_change_nothing_but_the_cost() {
     for (nu, t_star) in [(0.1, 1e-6), (0.3, 1e-6), (0.3, 1e-3)] {
-        let (quiet, contacts_q, predictions_q) = run(true, nu, t_star);
-        let (plain, contacts_p, predictions_p) = run(false, nu, t_star);
+        let (quiet, contacts_q, predictions_q, many) = run(true, nu, t_star);
+        let (plain, contacts_p, predictions_p, _) = run(false, nu, t_star);
+        // Clusters of several contacts went quiet too (the energy-bound
+        // margin of `try_quiet_many`), so the identity covers them (not at
+        // T* = 1e-3, where the margins exceed the grid's slack).
+        assert!(
+            nu < 0.2 || t_star > 1e-4 || many > 0,
+            "nu {nu} T* {t_star}: no multi-contact cluster went quiet"
+        );
         assert!(contacts_q > 1000, "enough contacts to matter: {contacts_q}");
         assert_eq!(contacts_q, contacts_p);
         assert!(quiet == plain, "nu {nu} T* {t_star}: trajectories differ");

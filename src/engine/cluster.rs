@@ -80,6 +80,15 @@ impl Watch {
 /// shorter than t_c(v_n), see `notes/hybrid.md`).
 pub const QUIET_WINDOW: f64 = 1.25;
 
+/// Most members of a cluster of several contacts that may go quiet
+/// ([`EventEngine::try_quiet_many`]; its pair check is quadratic) [–].
+pub const MAX_QUIET_MEMBERS: usize = 8;
+
+/// Safety factor on the energy-bound margin of a quiet cluster of several
+/// contacts: the kick-drift-kick integrator conserves the energy the bound
+/// uses only to O((dt/t_c)²) [–].
+const MANY_MARGIN_FACTOR: f64 = 1.25;
+
 /// Work arrays reused by every step (no allocation per step once warm),
 /// and the end states of the quiet plans (`plan_ends`, the one part that
 /// is state: it must not be emptied while a plan is pending, and
@@ -334,7 +343,9 @@ impl<C: Calendar> EventEngine<C> {
                 self.member_of[joiner as usize] = a;
                 let size = {
                     let c = self.clusters[a as usize].as_mut().expect("live cluster");
+                    // A new composition gets a new quiet try.
                     c.quiet_until = f64::NEG_INFINITY;
+                    c.quiet_tried = false;
                     c.members.push(joiner);
                     c.members.len()
                 };
@@ -376,6 +387,7 @@ impl<C: Calendar> EventEngine<C> {
                 {
                     let c = self.clusters[a as usize].as_mut().expect("live cluster");
                     c.quiet_until = f64::NEG_INFINITY;
+                    c.quiet_tried = false;
                     c.members.extend_from_slice(&other.members);
                     c.contacts.extend(other.contacts);
                 }
@@ -414,6 +426,7 @@ impl<C: Calendar> EventEngine<C> {
                 .as_mut()
                 .expect("live cluster");
             c.quiet_until = f64::NEG_INFINITY;
+            c.quiet_tried = false;
             c.contacts.push(contact);
             c.next_step
         };
@@ -717,19 +730,18 @@ impl<C: Calendar> EventEngine<C> {
     }
 
     /// Schedules the next step of `slot` and its members' predictions inside
-    /// the coming drift, unless the cluster is quiet (an isolated pair or a
-    /// single particle on a wall that no third body can reach before the
-    /// contact is over: see [`Self::try_quiet`]).
+    /// the coming drift, unless the cluster is quiet (an isolated pair, a
+    /// single particle on a wall, or a cluster of several contacts, that no
+    /// third body can reach for a while: see [`Self::try_quiet`]).
     fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
         let (end, quiet, tried) = {
             let cluster = self.clusters[slot as usize].as_ref().expect("installed");
             // Quiet only if the whole coming drift lies inside the window:
-            // the guarantee says nothing about what follows it.
-            (
-                cluster.next_step,
-                cluster.next_step <= cluster.quiet_until,
-                cluster.quiet_tried,
-            )
+            // the guarantee says nothing about what follows it. A window
+            // that ran out may be tried again (once: a failed try clears it).
+            let quiet = cluster.next_step <= cluster.quiet_until;
+            let expired = !quiet && cluster.quiet_until > f64::NEG_INFINITY;
+            (cluster.next_step, quiet, cluster.quiet_tried && !expired)
         };
         // The members' lines changed at this kick: every event predicted on
         // the old lines (by them or against them) is stale, quiet or not.
@@ -807,6 +819,7 @@ impl<C: Calendar> EventEngine<C> {
         let (simple, contact) = {
             let cluster = self.clusters[slot as usize].as_mut().expect("installed");
             cluster.quiet_tried = true;
+            cluster.quiet_until = f64::NEG_INFINITY;
             let simple = cluster.contacts.len() == 1
                 && match cluster.contacts[0].partner {
                     Partner::Particle(_) => cluster.members.len() == 2,
@@ -818,7 +831,7 @@ impl<C: Calendar> EventEngine<C> {
             return Ok(false);
         };
         if !simple {
-            return Ok(false);
+            return self.try_quiet_many(slot, t);
         }
         let law = self.law(contact.partner);
         let until = contact.opened + QUIET_WINDOW * law.duration(contact.impact_speed);
@@ -867,6 +880,98 @@ impl<C: Calendar> EventEngine<C> {
         cluster.watch = watch.ids;
         cluster.watched = watch.count;
         self.stats.quiet_clusters += 1;
+        Ok(true)
+    }
+
+    /// [`Self::try_quiet`] for a cluster of more than one contact, all
+    /// between particles (up to [`MAX_QUIET_MEMBERS`] members). While
+    /// nothing outside touches them, the members' centre-of-mass velocity V
+    /// is constant and their internal energy E (kinetic energy relative to
+    /// V plus the elastic energy of the contacts) is conserved, so no
+    /// member's speed relative to V exceeds √(2E/m). Over the window W (from
+    /// now, [`QUIET_WINDOW`] times the shortest contact duration) a member
+    /// then strays at most (|v − V| + √(2E/m)) W from its current line:
+    /// the margin, with a factor for the integrator's energy error. Members
+    /// not in contact with each other must stay apart by 2R + two margins
+    /// over W (their touch would not be predicted), neighbours and walls
+    /// are scanned as for a pair. At the end of the window the cluster may
+    /// try again.
+    fn try_quiet_many(&mut self, slot: u32, t: f64) -> Result<bool, Error> {
+        let (members, contacts) = {
+            let c = self.clusters[slot as usize].as_ref().expect("installed");
+            if c.members.len() > MAX_QUIET_MEMBERS
+                || c.contacts
+                    .iter()
+                    .any(|k| matches!(k.partner, Partner::Wall(_)))
+            {
+                return Ok(false);
+            }
+            (c.members.clone(), c.contacts.clone())
+        };
+        let mass = self.constants.mass;
+        let count = members.len() as f64;
+        let centre = members.iter().fold(Vec3::zeros(), |sum, &m| {
+            sum + self.particles[m as usize].vel
+        }) / count;
+        let mut energy = 0.0;
+        let mut fastest: f64 = 0.0;
+        for &m in &members {
+            let u = (self.particles[m as usize].vel - centre).norm();
+            energy += 0.5 * mass * u * u;
+            fastest = fastest.max(u);
+        }
+        let mut shortest = f64::INFINITY;
+        for contact in &contacts {
+            let law = self.law(contact.partner);
+            let (overlap, _, _) = self.overlap(contact, t);
+            energy += law.energy(overlap.max(0.0));
+            shortest = shortest.min(law.duration(contact.impact_speed));
+        }
+        let until = t + QUIET_WINDOW * shortest;
+        let speed = fastest + (2.0 * energy / mass).sqrt();
+        let margin = MANY_MARGIN_FACTOR * speed * (until - t) + 1e-9 * self.sigma;
+        let drift_end = self.clusters[slot as usize]
+            .as_ref()
+            .expect("installed")
+            .next_step;
+        // (NaN-proof: every comparison with a NaN fails.)
+        if !(drift_end <= until && margin <= self.drift_margin) {
+            return Ok(false);
+        }
+        // Members not in contact: apart for the whole window.
+        let reach = self.sigma + 2.0 * margin;
+        for (k, &a) in members.iter().enumerate() {
+            for &b in &members[k + 1..] {
+                if self.linked(a, b) {
+                    continue;
+                }
+                let d = self
+                    .boundaries
+                    .minimum_image(self.particles[b as usize].pos - self.particles[a as usize].pos);
+                let v = self.particles[b as usize].vel - self.particles[a as usize].vel;
+                let mut near = false;
+                self.for_each_image(&d, |d| {
+                    near |= super::event_loop::reach_time(d, &v, reach)
+                        .is_some_and(|delay| t + delay <= until);
+                });
+                if near {
+                    return Ok(false);
+                }
+            }
+        }
+        let mut watch = Watch::default();
+        for &m in &members {
+            if self.quiet_scan(m, slot, t, until, margin, None, Some(&mut watch))? {
+                return Ok(false);
+            }
+        }
+        let cluster = self.clusters[slot as usize].as_mut().expect("installed");
+        cluster.quiet_until = until;
+        cluster.margin = margin;
+        cluster.watch = watch.ids;
+        cluster.watched = watch.count;
+        self.stats.quiet_clusters += 1;
+        self.stats.quiet_many += 1;
         Ok(true)
     }
 

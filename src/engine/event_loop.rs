@@ -112,11 +112,16 @@ pub struct EventStatistics {
     pub clusters_formed: u64,
     /// Cluster merges (a touch between members of two clusters).
     pub cluster_merges: u64,
-    /// Clusters that went quiet (isolated pairs or wall contacts that skip
-    /// per-drift predictions, `cluster::try_quiet`).
+    /// Quiet windows opened (`cluster::try_quiet`: a cluster that no third
+    /// body or wall can reach for a while skips per-drift predictions); a
+    /// cluster may open several, one after each wake-up, change of
+    /// composition or expired window.
     pub quiet_clusters: u64,
     /// Sub-steps of quiet clusters (no predictions).
     pub quiet_steps: u64,
+    /// Of `quiet_clusters`, those of clusters with several contacts
+    /// (`cluster::try_quiet_many`).
+    pub quiet_many: u64,
     /// Quiet clusters woken by an approaching third body.
     pub quiet_woken: u64,
     /// Binary contacts taken by their exact outcome (`engine.binary =
@@ -224,7 +229,9 @@ pub(crate) struct Cluster {
     pub quiet_until: f64,
     /// Largest distance a member can stray from its current line while quiet [m].
     pub margin: f64,
-    /// Whether a quiet window was already tried for this cluster.
+    /// Whether a quiet window was already tried for this cluster (cleared
+    /// when it is woken, changes composition, or a member's new cell finds
+    /// a neighbour within reach: it then tries again).
     pub quiet_tried: bool,
     /// Time [s] of the one cluster-step event that is current for this
     /// cluster (`next_step`, or the target of a quiet plan).
@@ -421,7 +428,7 @@ impl<C: Calendar> EventEngine<C> {
         let skin = scheme.shell_skin.unwrap_or(0.0) * sigma;
         let mut grid = Grid::new(&system.boundaries, n, sigma + 2.0 * drift_margin);
         let use_shells = matches!(model, ContactModel::Hard) && n > 1 && skin > 0.0 && {
-            let wide = Grid::new(&system.boundaries, n, sigma + 2.0 * skin);
+            let wide = Grid::new(&system.boundaries, n, Shells::reach(sigma, skin));
             let fit = Shells::fit(&system.boundaries, &wide, sigma, skin);
             if fit {
                 grid = wide;
@@ -713,7 +720,7 @@ impl<C: Calendar> EventEngine<C> {
         if c != NONE {
             self.cancel_plan(c)?;
             if let Some(cluster) = self.clusters[c as usize].as_mut() {
-                if cluster.quiet_until > f64::NEG_INFINITY {
+                if self.now < cluster.quiet_until {
                     self.stats.quiet_woken += 1;
                     // Tried again at the next step, with the waker's new
                     // line in the scan (watched if it is free and there is

@@ -65,7 +65,7 @@ impl Shells {
         (0..3).all(|a| {
             !boundaries.periodic[a]
                 || (grid.cells[a] >= 3
-                    && grid.width[a] >= sigma + 2.0 * skin
+                    && grid.width[a] >= Self::reach(sigma, skin)
                     && boundaries.lengths[a] > 2.0 * (sigma + 4.0 * skin))
         })
     }
@@ -79,7 +79,7 @@ impl Shells {
         skin: f64,
     ) -> Self {
         let n = positions.len();
-        let reach = sigma + 2.0 * skin + 1e-9 * sigma;
+        let reach = Self::reach(sigma, skin);
         let mut shells = Self {
             skin,
             reach2: reach * reach,
@@ -108,6 +108,13 @@ impl Shells {
             }
         }
         shells
+    }
+
+    /// Centre distance [m] below which two particles are neighbours: 2R +
+    /// 2 skin, plus 1e-9 of 2R against round-off. The grid's cells must be
+    /// at least this wide ([`Self::fit`]).
+    pub fn reach(sigma: f64, skin: f64) -> f64 {
+        sigma + 2.0 * skin + 1e-9 * sigma
     }
 
     /// The particles in `i`'s list.
@@ -264,7 +271,7 @@ mod tests {
         let n = 300;
         let sigma = 1.0;
         let skin = 0.3;
-        let mut grid = Grid::new(&b, n, sigma + 2.0 * skin);
+        let mut grid = Grid::new(&b, n, Shells::reach(sigma, skin));
         let mut pos: Vec<Vec3> = (0..n)
             .map(|_| {
                 Vec3::new(
