@@ -491,8 +491,9 @@ impl<C: Calendar> EventEngine<C> {
                     Partner::Particle(_) => None,
                 });
                 if self.quiet_scan(m, cluster, t, c.quiet_until, c.margin, own_wall, None)? {
-                    // Tried again at the next step, where the new
-                    // neighbourhood may be watched (as after a wake).
+                    // Tried again when this step's predictions are made
+                    // (`predict_cluster`), where the new neighbourhood may
+                    // be watched (as after a wake).
                     c.quiet_until = f64::NEG_INFINITY;
                     c.quiet_tried = false;
                 }
