@@ -181,3 +181,45 @@ fn quiet_sub_steps_integrated_ahead_change_nothing() {
         assert_same(&ahead, &plain, &text);
     }
 }
+
+/// Quiet windows of clusters of several contacts at the scenes' floor of
+/// sub-steps (where the energy bound is read least accurately) and at a
+/// density where contacts often end inside a cluster that stays connected
+/// (the ended pair must then be re-certified: review, session 6): the
+/// trajectory is the same bit for bit with and without quiet windows.
+#[test]
+fn many_contact_quiet_windows_change_nothing() {
+    let run = |quiet: bool, substeps: u32, seed: u64| {
+        let text = format!(
+            "version = 1\n[box]\nn_particles = 2000\nvolume_fraction = 0.35\n[initial]\ntemperature_star = 1e-6\nseed = {seed}"
+        );
+        let scene = Scene::from_toml_str(&text, "many.toml", &[]).unwrap();
+        let d = Derived::new(&scene);
+        let system = softgran::init::initial_state(&scene, &d, "many.toml").unwrap();
+        let mut engine: EventEngine =
+            EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
+        engine.set_quiet_pairs(quiet);
+        engine.run_until(3.0 * d.mean_free_time).unwrap();
+        let s = engine.snapshot();
+        let bits: Vec<u64> = s
+            .positions
+            .iter()
+            .chain(&s.velocities)
+            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .collect();
+        (bits, engine.statistics().quiet_many)
+    };
+    let mut windows = 0;
+    for substeps in [5, 20] {
+        for seed in 1..=3 {
+            let (quiet, many) = run(true, substeps, seed);
+            let (plain, _) = run(false, substeps, seed);
+            assert!(
+                quiet == plain,
+                "substeps {substeps}, seed {seed}: trajectories differ"
+            );
+            windows += many;
+        }
+    }
+    assert!(windows > 0, "no cluster of several contacts went quiet");
+}

@@ -85,8 +85,12 @@ pub const QUIET_WINDOW: f64 = 1.25;
 pub const MAX_QUIET_MEMBERS: usize = 8;
 
 /// Safety factor on the energy-bound margin of a quiet cluster of several
-/// contacts: the kick-drift-kick integrator conserves the energy the bound
-/// uses only to O((dt/t_c)²) [–].
+/// contacts [–]. The energy is read from the half-step (drift) velocities
+/// and the overlaps at the kick, which differ from the integrator's
+/// conserved quantity by a term first order in dt/t_c (a speed ratio of
+/// about 1.3 at 5 sub-steps, harmonic estimate). The review of session 6
+/// measured the largest path-to-line deviation at 0.12–0.32 of the
+/// (smaller, first-version) margin at 5–50 sub-steps.
 const MANY_MARGIN_FACTOR: f64 = 1.25;
 
 /// Work arrays reused by every step (no allocation per step once warm),
@@ -527,6 +531,11 @@ impl<C: Calendar> EventEngine<C> {
             if overlap <= 0.0 && rate >= 0.0 && contact.opened < t {
                 let contact = c.contacts.swap_remove(k);
                 self.end_contact(&contact, distance, rate, t);
+                // Its two members are no longer linked: a quiet window
+                // certified them as a contact, not as a pair kept apart
+                // (review, session 6), so the cluster tries again.
+                c.quiet_until = f64::NEG_INFINITY;
+                c.quiet_tried = false;
                 continue;
             }
             let force = law.force(overlap);
@@ -889,15 +898,26 @@ impl<C: Calendar> EventEngine<C> {
     /// nothing outside touches them, the members' centre-of-mass velocity V
     /// is constant and their internal energy E (kinetic energy relative to
     /// V plus the elastic energy of the contacts) is conserved, so no
-    /// member's speed relative to V exceeds √(2E/m). Over the window W (from
-    /// now, [`QUIET_WINDOW`] times the shortest contact duration) a member
-    /// then strays at most (|v − V| + √(2E/m)) W from its current line:
-    /// the margin, with a factor for the integrator's energy error. Members
+    /// member's velocity differs from V by more than √(2E/m), nor from any
+    /// of its own drift velocities by more than 2√(2E/m). Over the window W
+    /// (from now, [`QUIET_WINDOW`] times the shortest contact duration) a
+    /// member then strays at most 2√(2E/m) W from any of its lines: the
+    /// margin, with a factor for the integrator's energy error. Members
     /// not in contact with each other must stay apart by 2R + two margins
     /// over W (their touch would not be predicted), neighbours and walls
     /// are scanned as for a pair. At the end of the window the cluster may
     /// try again.
     fn try_quiet_many(&mut self, slot: u32, t: f64) -> Result<bool, Error> {
+        // The energy below is read from half-step velocities, off by a term
+        // first order in dt/t_c: below the scenes' floor of sub-steps the
+        // factor on the margin would not cover it.
+        let coarse = match self.model {
+            ContactModel::Hybrid { substeps } => substeps < crate::scene::MIN_SUBSTEPS,
+            ContactModel::Hard => true,
+        };
+        if coarse {
+            return Ok(false);
+        }
         let (members, contacts) = {
             let c = self.clusters[slot as usize].as_ref().expect("installed");
             if c.members.len() > MAX_QUIET_MEMBERS
@@ -915,11 +935,9 @@ impl<C: Calendar> EventEngine<C> {
             sum + self.particles[m as usize].vel
         }) / count;
         let mut energy = 0.0;
-        let mut fastest: f64 = 0.0;
         for &m in &members {
             let u = (self.particles[m as usize].vel - centre).norm();
             energy += 0.5 * mass * u * u;
-            fastest = fastest.max(u);
         }
         let mut shortest = f64::INFINITY;
         for contact in &contacts {
@@ -929,7 +947,11 @@ impl<C: Calendar> EventEngine<C> {
             shortest = shortest.min(law.duration(contact.impact_speed));
         }
         let until = t + QUIET_WINDOW * shortest;
-        let speed = fastest + (2.0 * energy / mass).sqrt();
+        // Every member's velocity stays within √(2E/m) of V, so it differs
+        // from any of its drift lines during the window (not only the
+        // current one: others compare against the line a member has at its
+        // own time) by at most twice that.
+        let speed = 2.0 * (2.0 * energy / mass).sqrt();
         let margin = MANY_MARGIN_FACTOR * speed * (until - t) + 1e-9 * self.sigma;
         let drift_end = self.clusters[slot as usize]
             .as_ref()
