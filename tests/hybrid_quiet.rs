@@ -1,21 +1,36 @@
-//! Quiet isolated pairs skip only predictions that cannot find anything:
+//! Quiet windows (isolated pairs, wall contacts, clusters of several
+//! contacts) skip only predictions that cannot find anything:
 //! the trajectory with and without them is the same bit for bit.
 
 use softgran::derived::Derived;
-use softgran::engine::{ContactModel, EventEngine};
+use softgran::engine::{ContactModel, EventEngine, EventStatistics};
 use softgran::scene::Scene;
 
-fn run(quiet: bool, nu: f64, t_star: f64) -> (Vec<u64>, usize, u64, u64) {
+/// A gas of `n` particles at (ν, T*), one seed, run for `free_times` t_f:
+/// the final state's bits, the contact count, the statistics.
+struct Gas {
+    n: usize,
+    nu: f64,
+    t_star: f64,
+    seed: u64,
+    substeps: u32,
+    free_times: f64,
+}
+
+fn run(quiet: bool, gas: &Gas) -> (Vec<u64>, usize, EventStatistics) {
     let text = format!(
-        "version = 1\n[box]\nn_particles = 600\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = 11"
+        "version = 1\n[box]\nn_particles = {}\nvolume_fraction = {}\n[initial]\ntemperature_star = {}\nseed = {}",
+        gas.n, gas.nu, gas.t_star, gas.seed
     );
     let scene = Scene::from_toml_str(&text, "quiet.toml", &[]).unwrap();
     let d = Derived::new(&scene);
     let system = softgran::init::initial_state(&scene, &d, "quiet.toml").unwrap();
-    let mut engine: EventEngine =
-        EventEngine::new(system, ContactModel::Hybrid { substeps: 30 }).unwrap();
+    let model = ContactModel::Hybrid {
+        substeps: gas.substeps,
+    };
+    let mut engine: EventEngine = EventEngine::new(system, model).unwrap();
     engine.set_quiet_pairs(quiet);
-    engine.run_until(8.0 * d.mean_free_time).unwrap();
+    engine.run_until(gas.free_times * d.mean_free_time).unwrap();
     let s = engine.snapshot();
     let bits = s
         .positions
@@ -23,19 +38,25 @@ fn run(quiet: bool, nu: f64, t_star: f64) -> (Vec<u64>, usize, u64, u64) {
         .chain(&s.velocities)
         .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
         .collect();
-    (
-        bits,
-        engine.take_records().len(),
-        engine.statistics().pair_checks,
-        engine.statistics().quiet_many,
-    )
+    let contacts = engine.take_records().len();
+    (bits, contacts, engine.statistics().clone())
 }
 
 #[test]
 fn quiet_pairs_change_nothing_but_the_cost() {
     for (nu, t_star) in [(0.1, 1e-6), (0.3, 1e-6), (0.3, 1e-3)] {
-        let (quiet, contacts_q, predictions_q, many) = run(true, nu, t_star);
-        let (plain, contacts_p, predictions_p, _) = run(false, nu, t_star);
+        let gas = Gas {
+            n: 600,
+            nu,
+            t_star,
+            seed: 11,
+            substeps: 30,
+            free_times: 8.0,
+        };
+        let (quiet, contacts_q, stats_q) = run(true, &gas);
+        let (plain, contacts_p, stats_p) = run(false, &gas);
+        let (predictions_q, predictions_p) = (stats_q.pair_checks, stats_p.pair_checks);
+        let many = stats_q.quiet_many;
         // Clusters of several contacts went quiet too (the energy-bound
         // margin of `try_quiet_many`), so the identity covers them (not at
         // T* = 1e-3, where the margins exceed the grid's slack).
@@ -189,31 +210,20 @@ fn quiet_sub_steps_integrated_ahead_change_nothing() {
 /// trajectory is the same bit for bit with and without quiet windows.
 #[test]
 fn many_contact_quiet_windows_change_nothing() {
-    let run = |quiet: bool, substeps: u32, seed: u64| {
-        let text = format!(
-            "version = 1\n[box]\nn_particles = 2000\nvolume_fraction = 0.35\n[initial]\ntemperature_star = 1e-6\nseed = {seed}"
-        );
-        let scene = Scene::from_toml_str(&text, "many.toml", &[]).unwrap();
-        let d = Derived::new(&scene);
-        let system = softgran::init::initial_state(&scene, &d, "many.toml").unwrap();
-        let mut engine: EventEngine =
-            EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
-        engine.set_quiet_pairs(quiet);
-        engine.run_until(3.0 * d.mean_free_time).unwrap();
-        let s = engine.snapshot();
-        let bits: Vec<u64> = s
-            .positions
-            .iter()
-            .chain(&s.velocities)
-            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-            .collect();
-        (bits, engine.statistics().quiet_many)
-    };
     let mut windows = 0;
     for substeps in [5, 20] {
         for seed in 1..=3 {
-            let (quiet, many) = run(true, substeps, seed);
-            let (plain, _) = run(false, substeps, seed);
+            let gas = Gas {
+                n: 2000,
+                nu: 0.35,
+                t_star: 1e-6,
+                seed,
+                substeps,
+                free_times: 3.0,
+            };
+            let (quiet, _, stats) = run(true, &gas);
+            let (plain, _, _) = run(false, &gas);
+            let many = stats.quiet_many;
             assert!(
                 quiet == plain,
                 "substeps {substeps}, seed {seed}: trajectories differ"

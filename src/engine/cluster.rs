@@ -878,8 +878,22 @@ impl<C: Calendar> EventEngine<C> {
                 .members;
             ([m[0], m.get(1).copied().unwrap_or(m[0])], m.len())
         };
+        self.open_quiet(slot, t, &members[..count], (until, margin), own_wall)
+    }
+
+    /// Scans the neighbourhood of every member of `slot` (state at `t`)
+    /// for the quiet window (`until` [s], `margin` [m]) with a shared watch
+    /// list, and opens the window if nothing else can reach them.
+    fn open_quiet(
+        &mut self,
+        slot: u32,
+        t: f64,
+        members: &[u32],
+        (until, margin): (f64, f64),
+        own_wall: Option<usize>,
+    ) -> Result<bool, Error> {
         let mut watch = Watch::default();
-        for &m in &members[..count] {
+        for &m in members {
             if self.quiet_scan(m, slot, t, until, margin, own_wall, Some(&mut watch))? {
                 return Ok(false);
             }
@@ -918,29 +932,28 @@ impl<C: Calendar> EventEngine<C> {
         if coarse {
             return Ok(false);
         }
-        let (members, contacts) = {
-            let c = self.clusters[slot as usize].as_ref().expect("installed");
-            if c.members.len() > MAX_QUIET_MEMBERS
-                || c.contacts
-                    .iter()
-                    .any(|k| matches!(k.partner, Partner::Wall(_)))
-            {
-                return Ok(false);
-            }
-            (c.members.clone(), c.contacts.clone())
-        };
+        let c = self.clusters[slot as usize].as_ref().expect("installed");
+        if c.members.len() > MAX_QUIET_MEMBERS
+            || c.contacts
+                .iter()
+                .any(|k| matches!(k.partner, Partner::Wall(_)))
+        {
+            return Ok(false);
+        }
+        let mut ids = [NONE; MAX_QUIET_MEMBERS];
+        ids[..c.members.len()].copy_from_slice(&c.members);
+        let members = &ids[..c.members.len()];
         let mass = self.constants.mass;
-        let count = members.len() as f64;
         let centre = members.iter().fold(Vec3::zeros(), |sum, &m| {
             sum + self.particles[m as usize].vel
-        }) / count;
+        }) / members.len() as f64;
         let mut energy = 0.0;
-        for &m in &members {
+        for &m in members {
             let u = (self.particles[m as usize].vel - centre).norm();
             energy += 0.5 * mass * u * u;
         }
         let mut shortest = f64::INFINITY;
-        for contact in &contacts {
+        for contact in &c.contacts {
             let law = self.law(contact.partner);
             let (overlap, _, _) = self.overlap(contact, t);
             energy += law.energy(overlap.max(0.0));
@@ -953,10 +966,7 @@ impl<C: Calendar> EventEngine<C> {
         // own time) by at most twice that.
         let speed = 2.0 * (2.0 * energy / mass).sqrt();
         let margin = MANY_MARGIN_FACTOR * speed * (until - t) + 1e-9 * self.sigma;
-        let drift_end = self.clusters[slot as usize]
-            .as_ref()
-            .expect("installed")
-            .next_step;
+        let drift_end = c.next_step;
         // (NaN-proof: every comparison with a NaN fails.)
         if !(drift_end <= until && margin <= self.drift_margin) {
             return Ok(false);
@@ -982,20 +992,9 @@ impl<C: Calendar> EventEngine<C> {
                 }
             }
         }
-        let mut watch = Watch::default();
-        for &m in &members {
-            if self.quiet_scan(m, slot, t, until, margin, None, Some(&mut watch))? {
-                return Ok(false);
-            }
-        }
-        let cluster = self.clusters[slot as usize].as_mut().expect("installed");
-        cluster.quiet_until = until;
-        cluster.margin = margin;
-        cluster.watch = watch.ids;
-        cluster.watched = watch.count;
-        self.stats.quiet_clusters += 1;
-        self.stats.quiet_many += 1;
-        Ok(true)
+        let opened = self.open_quiet(slot, t, members, (until, margin), None)?;
+        self.stats.quiet_many += u64::from(opened);
+        Ok(opened)
     }
 
     /// Normal speed [m/s] of contact `c` at `t` once all of its elastic

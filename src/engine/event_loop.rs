@@ -60,10 +60,6 @@ pub const MAX_LINKS: usize = 16;
 /// Events processed between two re-basings of the clock, per particle [–].
 const REBASE_EVENTS_PER_PARTICLE: u64 = 64;
 
-/// Front entries of the calendar whose particles are prefetched before each
-/// event ([`EventEngine::prefetch_next`]) [–].
-const PREFETCH_RANKS: usize = 1;
-
 /// Consecutive events at one instant after which the engine reports a
 /// round-off loop instead of spinning [–].
 const MAX_EVENTS_AT_ONE_INSTANT: u64 = 100_000;
@@ -1369,16 +1365,16 @@ impl<C: Calendar> EventEngine<C> {
                 }
             }
         };
-        for rank in 0..PREFETCH_RANKS {
-            let Some(next) = self.calendar.front_hint(rank) else {
-                return;
-            };
-            if let Some(owner) = next.particle {
-                ahead(owner);
-            }
-            if let EventKind::PairTouch { partner, .. } = next.kind {
-                ahead(partner);
-            }
+        // Only the front: the heap's next four entries too measured slower
+        // at ν = 0.3 and 0.45 (`notes/event_speed.md`, session 6).
+        let Some(next) = self.calendar.front_hint() else {
+            return;
+        };
+        if let Some(owner) = next.particle {
+            ahead(owner);
+        }
+        if let EventKind::PairTouch { partner, .. } = next.kind {
+            ahead(partner);
         }
     }
 

@@ -120,13 +120,11 @@ pub trait Calendar {
     /// the way are dropped, hence `&mut`).
     fn peek(&mut self) -> Option<Event>;
 
-    /// A guess at one of the next few events, for prefetching only: entry
-    /// `rank` of the front (0 the next event as things stand; 1.. the
-    /// nearest candidates after it, in no promised order), possibly stale,
-    /// possibly to be preceded by a later push; `None` if there is no such
-    /// entry or the design cannot tell cheaply. Changes nothing.
-    fn front_hint(&self, rank: usize) -> Option<&Event> {
-        let _ = rank;
+    /// A guess at the next event, for prefetching only: the front entry as
+    /// things stand, possibly stale, possibly to be preceded by a later
+    /// push; `None` if there is none or the design cannot tell cheaply.
+    /// Changes nothing.
+    fn front_hint(&self) -> Option<&Event> {
         None
     }
 

@@ -489,12 +489,11 @@ impl Calendar for LazyHeap {
         }
     }
 
-    /// Heap position `rank`: 0 the top, 1–4 its children (one of which is
-    /// the second event unless a bucket opens first).
+    /// The heap's top.
     #[inline]
-    fn front_hint(&self, rank: usize) -> Option<&Event> {
+    fn front_hint(&self) -> Option<&Event> {
         self.nodes
-            .get(rank)
+            .first()
             .map(|node| &self.slab[node.slot as usize])
     }
 
