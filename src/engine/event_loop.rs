@@ -45,7 +45,7 @@ use super::prefetch::prefetch;
 use super::shells::{self, Shells};
 use crate::Vec3;
 use crate::error::Error;
-use crate::event::predict::{self, Side};
+use crate::event::predict::{self, Side, TouchBatch};
 use crate::event::{Calendar, Event, EventKind, LazyHeap, ParticleId};
 use crate::material::MaterialConstants;
 use crate::system::{Boundaries, System};
@@ -314,6 +314,9 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     same_time_run: u64,
     last_time: f64,
     pub(crate) scratch: super::cluster::Scratch,
+    /// The pair checks' gathering buffer ([`TouchBatch`]), taken out
+    /// while a prediction fills it (`None` only then).
+    batch: Option<Box<TouchBatch>>,
     /// Whether isolated pairs may skip per-drift predictions (default true).
     pub(crate) quiet_pairs: bool,
     /// Whether quiet sub-steps are integrated ahead without calendar
@@ -497,6 +500,7 @@ impl<C: Calendar> EventEngine<C> {
             same_time_run: 0,
             last_time: f64::NEG_INFINITY,
             scratch: Default::default(),
+            batch: Some(Box::default()),
             quiet_pairs: true,
             quiet_plans: true,
             small_axes: [false; 3],
@@ -822,6 +826,7 @@ impl<C: Calendar> EventEngine<C> {
     fn predict_all_hard(&mut self, i: u32, limit: f64, exit: bool) -> Result<(), Error> {
         let mut touches = std::mem::take(&mut self.scratch.touches);
         touches.clear();
+        let mut batch = self.batch.take().unwrap_or_default();
         let mut best = (f64::INFINITY, NONE);
         let mut checks = 0u64;
         let own = self.particles[i as usize];
@@ -833,7 +838,7 @@ impl<C: Calendar> EventEngine<C> {
                 }
                 for &j in list {
                     checks += 1;
-                    self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                    self.gather::<true>(&own, j, limit, &mut batch, &mut best, &mut touches);
                 }
             }
             None => {
@@ -847,16 +852,19 @@ impl<C: Calendar> EventEngine<C> {
                     |j, interior| {
                         if j != i {
                             checks += 1;
+                            let b = &mut batch;
                             if direct && interior {
-                                self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
+                                self.gather::<false>(&own, j, limit, b, &mut best, &mut touches);
                             } else {
-                                self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                                self.gather::<true>(&own, j, limit, b, &mut best, &mut touches);
                             }
                         }
                     },
                 );
             }
         }
+        self.flush(&mut batch, limit, &mut best, &mut touches);
+        self.batch = Some(batch);
         self.stats.pair_checks += checks;
         let result = self.store_hard_touches(i, limit, best, &touches);
         self.scratch.touches = touches;
@@ -918,6 +926,52 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
+    /// [`Self::free_touch`] through the batch: candidate `j` is gathered
+    /// (separation and relative velocity at `now`) and solved with the
+    /// others at the next [`Self::flush`], with the same result bit for bit
+    /// (`predict::batch`). Boxes with an axis too short for one image per
+    /// pair take the scalar path at once.
+    #[inline(always)]
+    fn gather<const IMAGE: bool>(
+        &self,
+        own: &ParticleState,
+        j: u32,
+        limit: f64,
+        batch: &mut TouchBatch,
+        best: &mut (f64, u32),
+        touches: &mut Vec<(f64, u32)>,
+    ) {
+        if self.any_small_axis {
+            self.free_touch::<IMAGE>(own, j, limit, best, touches);
+            return;
+        }
+        let other = &self.particles[j as usize];
+        let rj = other.pos + other.vel * (self.now - other.time);
+        let d = if IMAGE {
+            self.nearest_image(rj - own.pos)
+        } else {
+            rj - own.pos
+        };
+        let v = other.vel - own.vel;
+        if batch.push(j, &d, &v) {
+            self.flush(batch, limit, best, touches);
+        }
+    }
+
+    /// Solves and folds what [`Self::gather`] collected (see
+    /// [`TouchBatch::flush`]).
+    #[inline(always)]
+    fn flush(
+        &self,
+        batch: &mut TouchBatch,
+        limit: f64,
+        best: &mut (f64, u32),
+        touches: &mut Vec<(f64, u32)>,
+    ) {
+        let (s2, now, earliest) = (self.sigma_squared, self.now, self.earliest_only);
+        batch.flush(s2, now, limit, earliest, best, touches);
+    }
+
     /// Stores what [`Self::free_touch`] found for `i`, with its wall
     /// touches up to `limit`: every touch, or (`earliest_only`) the least
     /// of the best pair touch and the walls (its time kept in `touch_due`).
@@ -970,12 +1024,16 @@ impl<C: Calendar> EventEngine<C> {
         let mut best = (f64::INFINITY, NONE);
         let mut checks = 0u64;
         let own = self.particles[i as usize];
+        let mut batch = self.batch.take().unwrap_or_default();
+        let limit = f64::INFINITY;
         for &j in found {
             if j != i {
                 checks += 1;
-                self.free_touch::<true>(&own, j, f64::INFINITY, &mut best, &mut touches);
+                self.gather::<true>(&own, j, limit, &mut batch, &mut best, &mut touches);
             }
         }
+        self.flush(&mut batch, limit, &mut best, &mut touches);
+        self.batch = Some(batch);
         self.stats.pair_checks += checks;
         let result = self.store_new_touches(i, best, &touches);
         self.scratch.touches = touches;
@@ -1491,19 +1549,23 @@ impl<C: Calendar> EventEngine<C> {
             let mut checks = 0u64;
             let own = self.particles[i as usize];
             let direct = self.direct_blocks;
+            let mut batch = self.batch.take().unwrap_or_default();
+            let limit = f64::INFINITY;
             let ahead = |h: u32| prefetch(&self.particles[h as usize]);
             self.grid
                 .for_each_in_new_layer_split(to, axis, step, ahead, |j, interior| {
                     if j != i {
                         checks += 1;
-                        let limit = f64::INFINITY;
+                        let b = &mut batch;
                         if direct && interior {
-                            self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
+                            self.gather::<false>(&own, j, limit, b, &mut best, &mut touches);
                         } else {
-                            self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                            self.gather::<true>(&own, j, limit, b, &mut best, &mut touches);
                         }
                     }
                 });
+            self.flush(&mut batch, limit, &mut best, &mut touches);
+            self.batch = Some(batch);
             self.stats.pair_checks += checks;
             let result = self.store_new_touches(i, best, &touches);
             self.scratch.touches = touches;
@@ -1522,6 +1584,8 @@ impl<C: Calendar> EventEngine<C> {
         let direct = self.direct_blocks;
         let mut checks = 0u64;
         let mut best = (f64::INFINITY, NONE);
+        let mut batch = self.batch.take().unwrap_or_default();
+        let limit = f64::INFINITY;
         let ahead = |h: u32| prefetch(&self.particles[h as usize]);
         self.grid
             .for_each_in_new_layer_split(to, axis, step, ahead, |j, interior| {
@@ -1531,16 +1595,18 @@ impl<C: Calendar> EventEngine<C> {
                 let ju = j as usize;
                 if lean && self.member_of[ju] == NONE && self.window_of[ju] == NONE {
                     checks += 1;
-                    let limit = f64::INFINITY;
+                    let b = &mut batch;
                     if direct && interior {
-                        self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
+                        self.gather::<false>(&own, j, limit, b, &mut best, &mut touches);
                     } else {
-                        self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
+                        self.gather::<true>(&own, j, limit, b, &mut best, &mut touches);
                     }
                 } else {
                     found.push(j);
                 }
             });
+        self.flush(&mut batch, limit, &mut best, &mut touches);
+        self.batch = Some(batch);
         self.stats.pair_checks += checks;
         let mut result = self.push_pair_touches(i, &touches);
         self.scratch.touches = touches;
