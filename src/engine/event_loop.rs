@@ -326,6 +326,8 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) small_axes: [bool; 3],
     /// Whether any of `small_axes` is set.
     pub(crate) any_small_axis: bool,
+    /// Whether every axis is periodic (no wall or piston to predict).
+    all_periodic: bool,
     /// Half the box length on periodic axes, ∞ on walled ones [m]
     /// ([`Self::nearest_image`]).
     image_half: [f64; 3],
@@ -455,6 +457,7 @@ impl<C: Calendar> EventEngine<C> {
             .piston
             .map_or(0.0, |p| p.speed * system.time);
         let radius = system.constants.radius;
+        let all_periodic = system.boundaries.periodic.iter().all(|&p| p);
         let image_half = std::array::from_fn(|a| {
             if system.boundaries.periodic[a] {
                 0.5 * system.boundaries.lengths[a]
@@ -505,6 +508,7 @@ impl<C: Calendar> EventEngine<C> {
             quiet_plans: true,
             small_axes: [false; 3],
             any_small_axis: false,
+            all_periodic,
             image_half,
             // An invalid radius gives no touch at all, as
             // `predict::pair_touch_time` does (NaN gap).
@@ -1234,6 +1238,10 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Wall and piston touches of `i` (state at `now`) up to `limit`.
     pub(crate) fn predict_walls(&mut self, i: u32, limit: f64) -> Result<(), Error> {
+        if self.all_periodic {
+            // Skips the loop's set-up on the hot path of periodic boxes.
+            return Ok(());
+        }
         let radius = self.constants.radius;
         let now = self.now;
         let k = i as usize;

@@ -126,12 +126,56 @@ impl Grid {
     ) {
         let c = self.coords(index);
         if self.interior(c) {
-            self.walk_cells(index, &self.block_offsets, ahead, |j| f(j, true));
+            self.walk_cells(index, &self.block_offsets, !0, ahead, |j| f(j, true));
         } else {
             self.for_each_neighbour_cell(index, |cell| {
                 self.for_each_in_cell(cell, |j| f(j, false))
             });
         }
+    }
+
+    /// [`Self::for_each_in_block`] for a point `position` [m] inside cell
+    /// `index`, leaving out the cells of an interior block (one cell inside
+    /// every face) whose nearest point is farther than √`reach2` [m] from
+    /// it: with cells about as wide as the reach, 6 of the 27 on average
+    /// (edge and corner cells), so every particle within reach is visited,
+    /// in the same order, with about a quarter fewer candidates. A
+    /// relative slack of 1e-6 on the squared distance keeps cells that
+    /// round-off could put a particle's centre beyond. Blocks that wrap
+    /// are walked whole.
+    #[inline]
+    pub fn for_each_in_block_within(
+        &self,
+        index: u32,
+        position: &Vec3,
+        reach2: f64,
+        mut f: impl FnMut(u32),
+    ) {
+        let c = self.coords(index);
+        if !self.interior(c) {
+            self.for_each_neighbour_cell(index, |cell| self.for_each_in_cell(cell, &mut f));
+            return;
+        }
+        // Squared distance from `position` to the cell before, at and
+        // after its own along each axis.
+        let gaps: [[f64; 3]; 3] = std::array::from_fn(|a| {
+            let lo = position[a] - c[a] as f64 * self.width[a];
+            let hi = (c[a] + 1) as f64 * self.width[a] - position[a];
+            [lo * lo, 0.0, hi * hi]
+        });
+        let limit = reach2 * (1.0 + 1e-6);
+        let mut near = 0u32;
+        let mut k = 0;
+        for gx in gaps[0] {
+            for gy in gaps[1] {
+                let xy = gx + gy;
+                for gz in gaps[2] {
+                    near |= u32::from(xy + gz <= limit) << k;
+                    k += 1;
+                }
+            }
+        }
+        self.walk_cells(index, &self.block_offsets, near, |_| {}, f);
     }
 
     /// Calls `ahead` with the first particle of every occupied cell of the
@@ -150,8 +194,8 @@ impl Grid {
         }
     }
 
-    /// Calls `f` for every particle of the cells `index + offsets[k]`, in
-    /// the order of `offsets`. The heads are read first into a bit mask of
+    /// Calls `f` for every particle of the cells `index + offsets[k]` whose
+    /// bit k is set in `allowed`, in the order of `offsets`. The heads are read first into a bit mask of
     /// the occupied cells (a fixed-count loop without branches), so that
     /// only occupied cells cost a data-dependent branch: in a gas most
     /// cells are empty (81 % at ν = 0.1), and a branch per cell on its
@@ -162,6 +206,7 @@ impl Grid {
         &self,
         index: u32,
         offsets: &[i64; K],
+        allowed: u32,
         mut ahead: impl FnMut(u32),
         mut f: impl FnMut(u32),
     ) {
@@ -174,6 +219,7 @@ impl Grid {
             heads[k] = h;
             occupied |= u32::from(h != NONE) << k;
         }
+        occupied &= allowed;
         let mut rest = occupied;
         while rest != 0 {
             ahead(heads[rest.trailing_zeros() as usize]);
@@ -227,7 +273,7 @@ impl Grid {
             // `to` is one cell inside every face, so the layer one cell
             // further along `axis` needs no wrapping either.
             let offsets = &self.layer_offsets[2 * axis + usize::from(step > 0)];
-            self.walk_cells(to, offsets, ahead, |j| f(j, true));
+            self.walk_cells(to, offsets, !0, ahead, |j| f(j, true));
         } else {
             self.for_each_new_neighbour_cell(to, axis, step, |cell| {
                 self.for_each_in_cell(cell, |j| f(j, false))
@@ -588,6 +634,61 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn walks_within_reach_keep_every_particle_in_reach_in_order() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for (reach, periodic) in [
+            (1.0, [true; 3]),
+            (0.8, [false, true, true]),
+            (0.55, [true; 3]),
+        ] {
+            let l = [7.3, 6.1, 5.2];
+            let b = boundaries(l, periodic);
+            let n = 2000;
+            let mut g = Grid::new(&b, n, 1.0);
+            let pos: Vec<Vec3> = (0..n)
+                .map(|_| Vec3::from_fn(|a, _| rng.random::<f64>() * l[a]))
+                .collect();
+            for (i, p) in pos.iter().enumerate() {
+                g.insert(i as u32, g.index(g.coords_of(p)));
+            }
+            let (mut skipped, mut total) = (0, 0);
+            for i in 0..n {
+                let index = g.cell_of[i];
+                let mut whole = Vec::new();
+                g.for_each_in_block(index, |j| whole.push(j));
+                let mut within = Vec::new();
+                g.for_each_in_block_within(index, &pos[i], reach * reach, |j| within.push(j));
+                // A subsequence of the whole block's walk ...
+                let mut rest = whole.iter();
+                assert!(
+                    within.iter().all(|j| rest.any(|k| k == j)),
+                    "order, particle {i}"
+                );
+                // ... holding every particle within reach.
+                for &j in &whole {
+                    let d = b.minimum_image(pos[j as usize] - pos[i]);
+                    if d.norm_squared() < reach * reach {
+                        assert!(within.contains(&j), "particle {j} in reach of {i}");
+                    }
+                }
+                if g.interior(g.coords(index)) {
+                    skipped += whole.len() - within.len();
+                    total += whole.len();
+                } else {
+                    assert_eq!(within, whole, "a block that wraps is walked whole");
+                }
+            }
+            // Cells as wide as the reach or wider: corners and edges drop
+            // (about a quarter of the candidates at equal widths).
+            assert!(
+                skipped * 6 > total,
+                "{skipped} of {total} skipped at reach {reach}"
+            );
         }
     }
 

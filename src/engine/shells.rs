@@ -191,7 +191,8 @@ impl Shells {
         // Gathered first: the grid is borrowed while the lists change.
         let mut found = std::mem::take(&mut self.found);
         found.clear();
-        grid.for_each_in_block(grid.cell_of[i as usize], |j| {
+        let reach2 = self.reach2;
+        grid.for_each_in_block_within(grid.cell_of[i as usize], &position, reach2, |j| {
             if j != i {
                 found.push(j);
             }
