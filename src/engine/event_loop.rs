@@ -830,7 +830,6 @@ impl<C: Calendar> EventEngine<C> {
     fn predict_all_hard(&mut self, i: u32, limit: f64, exit: bool) -> Result<(), Error> {
         let mut touches = std::mem::take(&mut self.scratch.touches);
         touches.clear();
-        let mut batch = self.batch.take().unwrap_or_default();
         let mut best = (f64::INFINITY, NONE);
         let mut checks = 0u64;
         let own = self.particles[i as usize];
@@ -840,10 +839,13 @@ impl<C: Calendar> EventEngine<C> {
                 for &j in list {
                     prefetch(&self.particles[j as usize]);
                 }
+                let mut batch = self.batch.take().unwrap_or_default();
                 for &j in list {
                     checks += 1;
-                    self.gather::<true>(&own, j, limit, &mut batch, &mut best, &mut touches);
+                    self.gather(&own, j, limit, &mut batch, &mut best, &mut touches);
                 }
+                self.flush(&mut batch, limit, &mut best, &mut touches);
+                self.batch = Some(batch);
             }
             None => {
                 // The common interior case needs no minimum image
@@ -856,19 +858,16 @@ impl<C: Calendar> EventEngine<C> {
                     |j, interior| {
                         if j != i {
                             checks += 1;
-                            let b = &mut batch;
                             if direct && interior {
-                                self.gather::<false>(&own, j, limit, b, &mut best, &mut touches);
+                                self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
                             } else {
-                                self.gather::<true>(&own, j, limit, b, &mut best, &mut touches);
+                                self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
                             }
                         }
                     },
                 );
             }
         }
-        self.flush(&mut batch, limit, &mut best, &mut touches);
-        self.batch = Some(batch);
         self.stats.pair_checks += checks;
         let result = self.store_hard_touches(i, limit, best, &touches);
         self.scratch.touches = touches;
@@ -930,13 +929,16 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    /// [`Self::free_touch`] through the batch: candidate `j` is gathered
-    /// (separation and relative velocity at `now`) and solved with the
-    /// others at the next [`Self::flush`], with the same result bit for bit
-    /// (`predict::batch`). Boxes with an axis too short for one image per
-    /// pair take the scalar path at once.
+    /// [`Self::free_touch`] through the batch, for a shell neighbour `j`:
+    /// its separation and relative velocity at `now` are gathered and
+    /// solved with the others at the next [`Self::flush`], with the same
+    /// result bit for bit (`predict::batch`). Only shell lists take this
+    /// path: with ~11 neighbours the lanes pay (1.1–1.2× at ν = 0.45), while
+    /// the few candidates of a gas's cell block or new layer ran 3–7 %
+    /// slower through it (`notes/event_speed.md`, session 7). Shells never
+    /// have an axis too short for one image per pair (`Shells::fit`).
     #[inline(always)]
-    fn gather<const IMAGE: bool>(
+    fn gather(
         &self,
         own: &ParticleState,
         j: u32,
@@ -945,17 +947,10 @@ impl<C: Calendar> EventEngine<C> {
         best: &mut (f64, u32),
         touches: &mut Vec<(f64, u32)>,
     ) {
-        if self.any_small_axis {
-            self.free_touch::<IMAGE>(own, j, limit, best, touches);
-            return;
-        }
+        debug_assert!(!self.any_small_axis);
         let other = &self.particles[j as usize];
         let rj = other.pos + other.vel * (self.now - other.time);
-        let d = if IMAGE {
-            self.nearest_image(rj - own.pos)
-        } else {
-            rj - own.pos
-        };
+        let d = self.nearest_image(rj - own.pos);
         let v = other.vel - own.vel;
         if batch.push(j, &d, &v) {
             self.flush(batch, limit, best, touches);
@@ -1033,7 +1028,7 @@ impl<C: Calendar> EventEngine<C> {
         for &j in found {
             if j != i {
                 checks += 1;
-                self.gather::<true>(&own, j, limit, &mut batch, &mut best, &mut touches);
+                self.gather(&own, j, limit, &mut batch, &mut best, &mut touches);
             }
         }
         self.flush(&mut batch, limit, &mut best, &mut touches);
@@ -1555,25 +1550,23 @@ impl<C: Calendar> EventEngine<C> {
             touches.clear();
             let mut best = (f64::INFINITY, NONE);
             let mut checks = 0u64;
+            // One at a time: a new layer holds a few candidates (1.7 at
+            // ν = 0.1), too few for the batch (`predict::batch`) to pay.
             let own = self.particles[i as usize];
             let direct = self.direct_blocks;
-            let mut batch = self.batch.take().unwrap_or_default();
-            let limit = f64::INFINITY;
             let ahead = |h: u32| prefetch(&self.particles[h as usize]);
             self.grid
                 .for_each_in_new_layer_split(to, axis, step, ahead, |j, interior| {
                     if j != i {
                         checks += 1;
-                        let b = &mut batch;
+                        let limit = f64::INFINITY;
                         if direct && interior {
-                            self.gather::<false>(&own, j, limit, b, &mut best, &mut touches);
+                            self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
                         } else {
-                            self.gather::<true>(&own, j, limit, b, &mut best, &mut touches);
+                            self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
                         }
                     }
                 });
-            self.flush(&mut batch, limit, &mut best, &mut touches);
-            self.batch = Some(batch);
             self.stats.pair_checks += checks;
             let result = self.store_new_touches(i, best, &touches);
             self.scratch.touches = touches;
@@ -1592,8 +1585,6 @@ impl<C: Calendar> EventEngine<C> {
         let direct = self.direct_blocks;
         let mut checks = 0u64;
         let mut best = (f64::INFINITY, NONE);
-        let mut batch = self.batch.take().unwrap_or_default();
-        let limit = f64::INFINITY;
         let ahead = |h: u32| prefetch(&self.particles[h as usize]);
         self.grid
             .for_each_in_new_layer_split(to, axis, step, ahead, |j, interior| {
@@ -1603,18 +1594,16 @@ impl<C: Calendar> EventEngine<C> {
                 let ju = j as usize;
                 if lean && self.member_of[ju] == NONE && self.window_of[ju] == NONE {
                     checks += 1;
-                    let b = &mut batch;
+                    let limit = f64::INFINITY;
                     if direct && interior {
-                        self.gather::<false>(&own, j, limit, b, &mut best, &mut touches);
+                        self.free_touch::<false>(&own, j, limit, &mut best, &mut touches);
                     } else {
-                        self.gather::<true>(&own, j, limit, b, &mut best, &mut touches);
+                        self.free_touch::<true>(&own, j, limit, &mut best, &mut touches);
                     }
                 } else {
                     found.push(j);
                 }
             });
-        self.flush(&mut batch, limit, &mut best, &mut touches);
-        self.batch = Some(batch);
         self.stats.pair_checks += checks;
         let mut result = self.push_pair_touches(i, &touches);
         self.scratch.touches = touches;
