@@ -142,7 +142,8 @@ impl Grid {
     /// in the same order, with about a quarter fewer candidates. A
     /// relative slack of 1e-6 on the squared distance keeps cells that
     /// round-off could put a particle's centre beyond. Blocks that wrap
-    /// are walked whole.
+    /// are walked whole. Returns whether the block was interior (see
+    /// [`Self::unwrapped_blocks`] for what that allows).
     #[inline]
     pub fn for_each_in_block_within(
         &self,
@@ -150,11 +151,11 @@ impl Grid {
         position: &Vec3,
         reach2: f64,
         mut f: impl FnMut(u32),
-    ) {
+    ) -> bool {
         let c = self.coords(index);
         if !self.interior(c) {
             self.for_each_neighbour_cell(index, |cell| self.for_each_in_cell(cell, &mut f));
-            return;
+            return false;
         }
         // Squared distance from `position` to the cell before, at and
         // after its own along each axis.
@@ -176,6 +177,7 @@ impl Grid {
             }
         }
         self.walk_cells(index, &self.block_offsets, near, |_| {}, f);
+        true
     }
 
     /// Calls `ahead` with the first particle of every occupied cell of the

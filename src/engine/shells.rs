@@ -192,19 +192,28 @@ impl Shells {
         let mut found = std::mem::take(&mut self.found);
         found.clear();
         let reach2 = self.reach2;
-        grid.for_each_in_block_within(grid.cell_of[i as usize], &position, reach2, |j| {
-            if j != i {
-                found.push(j);
-            }
-        });
+        let interior =
+            grid.for_each_in_block_within(grid.cell_of[i as usize], &position, reach2, |j| {
+                if j != i {
+                    found.push(j);
+                }
+            });
         for &j in &found {
             prefetch(&self.centre[j as usize]);
         }
-        // The new list first (kept in `found`), then the differences.
+        // The new list first (kept in `found`), then the differences. In an
+        // interior block of a grid with unwrapped blocks the plain
+        // separation is the minimum image (which would return it unchanged).
+        let plain = interior && grid.unwrapped_blocks();
         let mut kept = 0;
         for k in 0..found.len() {
             let j = found[k];
-            if self.near(boundaries, i, j) {
+            let near = if plain {
+                (self.centre[j as usize] - position).norm_squared() < reach2
+            } else {
+                self.near(boundaries, i, j)
+            };
+            if near {
                 found[kept] = j;
                 kept += 1;
             }
