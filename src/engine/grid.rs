@@ -695,6 +695,74 @@ mod tests {
     }
 
     #[test]
+    fn walks_within_reach_keep_particles_on_and_beside_cell_faces() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        // Centres on cell faces, one ulp either side, and one reach (and
+        // one ulp more) from a face, with cells about one reach wide: where
+        // the round-off of binning and of the face coordinates decides.
+        // Without the slack in `for_each_in_block_within` this misses pairs
+        // (checked when it was written).
+        let mut missed = 0;
+        for (scale, periodic) in [
+            (1.0, [true; 3]),
+            (1e-7, [true; 3]),
+            (1e6, [true, false, true]),
+            (3.0, [false; 3]),
+        ] {
+            for cells in [3usize, 5, 7] {
+                let l = [1.37, 1.29, 1.41].map(|f| cells as f64 * f * scale);
+                let b = boundaries(l, periodic);
+                let n = 2000;
+                let mut g = Grid::new(&b, n, 1.29 * scale);
+                let narrowest = g.width.iter().copied().fold(f64::INFINITY, f64::min);
+                for reach in [narrowest, narrowest * (1.0 - 1e-7), narrowest.next_down()] {
+                    let coordinate = |rng: &mut rand_chacha::ChaCha8Rng, a: usize| {
+                        let face = rng.random_range(0..g.cells[a]) as f64 * g.width[a];
+                        let x = match rng.random_range(0..8) {
+                            0 => face,
+                            1 => face.next_up(),
+                            2 => face.next_down(),
+                            3 => face + reach,
+                            4 => face - reach,
+                            5 => (face + reach).next_up(),
+                            6 => (face - reach).next_down(),
+                            _ => rng.random::<f64>() * l[a],
+                        };
+                        if (0.0..l[a]).contains(&x) {
+                            x
+                        } else {
+                            0.5 * l[a]
+                        }
+                    };
+                    let pos: Vec<Vec3> = (0..n)
+                        .map(|_| Vec3::from_fn(|a, _| coordinate(&mut rng, a)))
+                        .collect();
+                    for (i, p) in pos.iter().enumerate() {
+                        g.insert(i as u32, g.index(g.coords_of(p)));
+                    }
+                    for i in 0..n {
+                        let mut within = Vec::new();
+                        g.for_each_in_block_within(g.cell_of[i], &pos[i], reach * reach, |j| {
+                            within.push(j)
+                        });
+                        g.for_each_in_block(g.cell_of[i], |j| {
+                            let d = b.minimum_image(pos[j as usize] - pos[i]);
+                            if d.norm_squared() < reach * reach && !within.contains(&j) {
+                                missed += 1;
+                            }
+                        });
+                    }
+                    for i in 0..n as u32 {
+                        g.remove(i);
+                    }
+                }
+            }
+        }
+        assert_eq!(missed, 0, "pairs in reach left out");
+    }
+
+    #[test]
     fn fast_walks_visit_the_cells_of_the_general_ones() {
         // One particle in every cell, so a walk's particles name its cells.
         for periodic in [[true; 3], [false, true, false]] {

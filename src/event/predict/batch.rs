@@ -56,16 +56,6 @@ impl Default for TouchBatch {
 type Lanes = [f64; LANES];
 
 impl TouchBatch {
-    /// Candidates gathered and not yet flushed.
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// Whether no candidate waits.
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
     /// Adds partner `id` at relative position `d` [m] and relative velocity
     /// `v` [m/s] (partner minus owner, minimum-imaged, at the common time).
     /// Returns whether the batch is now full: the caller must then
@@ -74,6 +64,7 @@ impl TouchBatch {
     pub fn push(&mut self, id: u32, d: &Vec3, v: &Vec3) -> bool {
         // The mask keeps the index provably in range (no bounds check);
         // `len < BATCH` holds whenever the caller flushed a full batch.
+        debug_assert!(self.len < BATCH, "push on a full batch (flush first)");
         let k = self.len & (BATCH - 1);
         for a in 0..3 {
             self.d[a][k] = d[a];
@@ -230,7 +221,7 @@ mod tests {
                 }
             }
             batch.flush(s2, now, limit, earliest, &mut best, &mut touches);
-            assert!(batch.is_empty());
+            assert_eq!(batch.len, 0);
             if earliest {
                 assert!(same(best.0, want_best.0) && best.1 == want_best.1);
             } else {
@@ -246,7 +237,7 @@ mod tests {
             for (j, c) in chunk.iter().enumerate() {
                 batch.push(j as u32, &c.0, &c.1);
             }
-            assert_eq!(batch.len(), chunk.len());
+            assert_eq!(batch.len, chunk.len());
             batch.solve(s2, now);
             for (k, c) in chunk.iter().enumerate() {
                 let (got, want) = (batch.times[k], scalar(c, s2, now));
@@ -271,6 +262,7 @@ mod tests {
             (z, z),
             (Vec3::new(-0.0, 0.0, -0.0), Vec3::new(-0.0, 0.0, 0.0)),
             (2.0 * x, -1e-300 * x),             // root overflows
+            (4.0 * x, -1e-308 * x),             // the time overflows to ∞
             (x, -1e200 * x),                    // a·c = ∞·0
             (1.5 * x, 1e200 * (Vec3::y() - x)), // Δ overflows
             (Vec3::new(inf, 0.0, 0.0), -x),

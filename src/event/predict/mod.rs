@@ -33,13 +33,13 @@
 //! Each query's documentation restates what its `c <= 0` and zero-rate
 //! cases return.
 
-pub mod batch;
+pub(crate) mod batch;
 pub mod cell;
 pub mod image;
 pub mod pair;
 pub mod wall;
 
-pub use batch::TouchBatch;
+pub(crate) use batch::TouchBatch;
 pub use cell::{CellExit, cell_exit};
 pub use image::minimum_image;
 pub use pair::{pair_touch_time, separation_time, touch_time_squared};
