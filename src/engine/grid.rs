@@ -197,12 +197,13 @@ impl Grid {
     }
 
     /// Calls `f` for every particle of the cells `index + offsets[k]` whose
-    /// bit k is set in `allowed`, in the order of `offsets`. The heads are read first into a bit mask of
-    /// the occupied cells (a fixed-count loop without branches), so that
-    /// only occupied cells cost a data-dependent branch: in a gas most
-    /// cells are empty (81 % at ν = 0.1), and a branch per cell on its
-    /// head was the engine's most mispredicted one. `ahead` gets the head
-    /// of every occupied cell before `f` gets any particle.
+    /// bit k is set in `allowed`, in the order of `offsets`. The heads are
+    /// read first into a bit mask of the occupied cells (a fixed-count loop
+    /// without branches), so that only occupied cells cost a data-dependent
+    /// branch: in a gas most cells are empty (81 % at ν = 0.1), and a
+    /// branch per cell on its head was the engine's most mispredicted one.
+    /// `ahead` gets the head of every occupied cell before `f` gets any
+    /// particle.
     #[inline(always)]
     fn walk_cells<const K: usize>(
         &self,

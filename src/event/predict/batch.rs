@@ -98,10 +98,10 @@ impl TouchBatch {
 
     /// Solves the batch (squared touch distance `sigma_squared` [m²],
     /// common time `now` [s]), folds every touch at or before `limit` [s]
-    /// in the order the candidates were pushed, and empties the batch. With `earliest_only` a touch replaces `best` (time [s],
-    /// partner) if it comes first, a tie going to the lower partner id (the
-    /// order of `Event`); otherwise every such touch is appended to
-    /// `touches`.
+    /// in the order the candidates were pushed, and empties the batch.
+    /// With `earliest_only` a touch replaces `best` (time [s], partner) if
+    /// it comes first, a tie going to the lower partner id (the order of
+    /// `Event`); otherwise every such touch is appended to `touches`.
     #[inline(always)]
     pub fn flush(
         &mut self,
