@@ -52,19 +52,19 @@ fn grow(bytes: usize) {
     PEAK.fetch_max(live, Ordering::Relaxed);
 }
 
-/// Live heap bytes now [B] (0 unless the binary installed the allocator).
+/// Live heap bytes now \[B] (0 unless the binary installed the allocator).
 pub fn live_bytes() -> usize {
     LIVE.load(Ordering::Relaxed)
 }
 
-/// Starts a peak-memory window; returns the live bytes at its start [B].
+/// Starts a peak-memory window; returns the live bytes at its start \[B].
 pub fn start_peak_window() -> usize {
     let live = live_bytes();
     PEAK.store(live, Ordering::Relaxed);
     live
 }
 
-/// Peak live bytes since the window that started at `start` [B], above it.
+/// Peak live bytes since the window that started at `start` \[B], above it.
 pub fn peak_since(start: usize) -> usize {
     PEAK.load(Ordering::Relaxed).saturating_sub(start)
 }

@@ -192,7 +192,7 @@ pub struct ModeRun {
     pub mode: &'static str,
     /// DEM n or hybrid n_sub [–].
     pub knob: u32,
-    /// Wall seconds per particle per Enskog mean free time [s].
+    /// Wall seconds per particle per Enskog mean free time \[s].
     pub cost: f64,
     /// Binary-contact errors at the scene's mean impact speed.
     pub binary: BinaryError,
@@ -200,7 +200,7 @@ pub struct ModeRun {
     pub z: (f64, f64),
     /// ψ and its standard error [–].
     pub psi: (f64, f64),
-    /// Mean contact duration [s].
+    /// Mean contact duration \[s].
     pub contact_time: f64,
     /// Relative energy drift per mean free time [–].
     pub drift_per_free_time: f64,

@@ -25,17 +25,17 @@ pub enum DtRule {
 /// Constants derived from a scene, all SI unless named reduced.
 #[derive(Debug, Clone, Serialize)]
 pub struct Derived {
-    /// m [kg].
+    /// m \[kg].
     pub mass: f64,
     /// k [N m^-3/2], pair stiffness.
     pub stiffness: f64,
     /// k_wall [N m^-3/2].
     pub wall_stiffness: f64,
-    /// Γ [J].
+    /// Γ \[J].
     pub gamma: f64,
     /// N [–].
     pub n_particles: usize,
-    /// [Lx, Ly, Lz] [m].
+    /// [Lx, Ly, Lz] \[m].
     pub box_lengths: [f64; 3],
     /// n [m⁻³].
     pub number_density: f64,
@@ -54,17 +54,17 @@ pub struct Derived {
     pub mean_impact_speed: f64,
     /// δ_m / 2R [–] at v_c.
     pub peak_overlap_over_diameter: f64,
-    /// t_c(v_c) [s] (Eqs. 22-23).
+    /// t_c(v_c) \[s] (Eqs. 22-23).
     pub contact_time: f64,
-    /// t_f [s] (Eq. 25) at ν and the reference temperature.
+    /// t_f \[s] (Eq. 25) at ν and the reference temperature.
     pub mean_free_time: f64,
     /// t_c / t_f from the two lines above [–] (Eq. 26 with its exact constant 21.094).
     pub tc_over_tf: f64,
     /// 21.0 ν g(ν) T*^{2/5} [–] (Eq. 26 as printed).
     pub tc_over_tf_eq26: f64,
-    /// λ₀ = R/(3√2ν) [m] (Eq. 25).
+    /// λ₀ = R/(3√2ν) \[m] (Eq. 25).
     pub mean_free_path: f64,
-    /// DEM time step [s].
+    /// DEM time step \[s].
     pub dem_dt: f64,
     /// How `dem_dt` was chosen.
     pub dem_dt_rule: DtRule,
@@ -76,7 +76,7 @@ pub struct Derived {
     /// M_p0 = u_w / sqrt(5T₀/3) [–] (piston scenes; infinite at rest, written as null).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub piston_mach_number: Option<f64>,
-    /// Estimated memory [bytes].
+    /// Estimated memory \[bytes].
     pub estimated_memory_bytes: u64,
     #[serde(skip)]
     /// Material constants, for the engines.
@@ -165,7 +165,7 @@ impl Derived {
         }
     }
 
-    /// Converts a run span into seconds [s] (`collisions_per_particle` gives None:
+    /// Converts a run span into seconds \[s] (`collisions_per_particle` gives None:
     /// it is counted by the engine, not timed).
     pub fn span_seconds(&self, span: crate::scene::Span) -> Option<f64> {
         match span {

@@ -27,7 +27,7 @@ pub const DURATION_CONSTANT: f64 = 2.943_275_184_324_704_7;
 
 /// Hertz pair stiffness k = sqrt(2R) E / (3 (1 − σ²)) [N m^-3/2] (Eq. 2).
 ///
-/// `radius` [m], `youngs_modulus` [Pa], `poisson_ratio` [–].
+/// `radius` \[m], `youngs_modulus` \[Pa], `poisson_ratio` [–].
 pub fn pair_stiffness(radius: f64, youngs_modulus: f64, poisson_ratio: f64) -> f64 {
     (2.0 * radius).sqrt() * youngs_modulus / (3.0 * (1.0 - poisson_ratio * poisson_ratio))
 }
@@ -38,7 +38,7 @@ pub fn wall_stiffness(radius: f64, youngs_modulus: f64, poisson_ratio: f64) -> f
     2.0 * radius.sqrt() * youngs_modulus / (3.0 * (1.0 - poisson_ratio * poisson_ratio))
 }
 
-/// Γ = 16 R³ E / (15 (1 − σ²)) [J], amplitude of the pair potential (Eq. 3).
+/// Γ = 16 R³ E / (15 (1 − σ²)) \[J], amplitude of the pair potential (Eq. 3).
 pub fn potential_amplitude(radius: f64, youngs_modulus: f64, poisson_ratio: f64) -> f64 {
     16.0 * radius.powi(3) * youngs_modulus / (15.0 * (1.0 - poisson_ratio * poisson_ratio))
 }
@@ -51,12 +51,12 @@ pub fn potential_amplitude(radius: f64, youngs_modulus: f64, poisson_ratio: f64)
 pub struct ContactLaw {
     /// k [N m^-3/2].
     pub stiffness: f64,
-    /// μ [kg]: m/2 for two identical spheres, m for a sphere on a wall.
+    /// μ \[kg]: m/2 for two identical spheres, m for a sphere on a wall.
     pub reduced_mass: f64,
 }
 
 impl ContactLaw {
-    /// Sphere–sphere law of two identical spheres of `radius` [m] and `mass` [kg].
+    /// Sphere–sphere law of two identical spheres of `radius` \[m] and `mass` \[kg].
     pub fn pair(radius: f64, mass: f64, youngs_modulus: f64, poisson_ratio: f64) -> Self {
         Self {
             stiffness: pair_stiffness(radius, youngs_modulus, poisson_ratio),
@@ -72,7 +72,7 @@ impl ContactLaw {
         }
     }
 
-    /// Repulsive normal force k δ^{3/2} [N]; zero when `overlap` [m] ≤ 0.
+    /// Repulsive normal force k δ^{3/2} \[N]; zero when `overlap` \[m] ≤ 0.
     #[inline]
     pub fn force(&self, overlap: f64) -> f64 {
         if overlap > 0.0 {
@@ -82,7 +82,7 @@ impl ContactLaw {
         }
     }
 
-    /// Elastic energy (2/5) k δ^{5/2} [J]; zero when `overlap` [m] ≤ 0.
+    /// Elastic energy (2/5) k δ^{5/2} \[J]; zero when `overlap` \[m] ≤ 0.
     #[inline]
     pub fn energy(&self, overlap: f64) -> f64 {
         if overlap > 0.0 {
@@ -102,25 +102,25 @@ impl ContactLaw {
         }
     }
 
-    /// Peak overlap δ_m = (5 μ v² / (4 k))^{2/5} [m] of a collision with
+    /// Peak overlap δ_m = (5 μ v² / (4 k))^{2/5} \[m] of a collision with
     /// normal approach speed `speed` [m/s] (Eq. 22).
     pub fn peak_overlap(&self, speed: f64) -> f64 {
         (1.25 * self.reduced_mass * speed * speed / self.stiffness).powf(0.4)
     }
 
-    /// The impact speed [m/s] whose peak overlap δ_m is `overlap` [m]:
+    /// The impact speed [m/s] whose peak overlap δ_m is `overlap` \[m]:
     /// v = sqrt(k δ^{5/2} / (5/4 μ)), the inverse of [`Self::peak_overlap`].
     pub fn speed_for_peak_overlap(&self, overlap: f64) -> f64 {
         (self.stiffness * overlap.powf(2.5) / (1.25 * self.reduced_mass)).sqrt()
     }
 
-    /// Exact contact duration t_c = C_H δ_m / v [s] (Eq. 22); scales as v^{-1/5}.
+    /// Exact contact duration t_c = C_H δ_m / v \[s] (Eq. 22); scales as v^{-1/5}.
     /// Infinite for `speed` = 0.
     pub fn duration(&self, speed: f64) -> f64 {
         DURATION_CONSTANT * self.peak_overlap(speed) / speed
     }
 
-    /// Exact overlap δ(t) [m] a time `time` [s] after the touch of a collision
+    /// Exact overlap δ(t) \[m] a time `time` \[s] after the touch of a collision
     /// with normal approach speed `speed` [m/s]; zero outside [0, t_c].
     pub fn overlap_at(&self, speed: f64, time: f64) -> f64 {
         let peak = self.peak_overlap(speed);

@@ -35,5 +35,5 @@ pub mod units;
 
 pub use error::{Error, InputError, Result};
 
-/// Three-vector of f64 used for positions [m] and velocities [m/s].
+/// Three-vector of f64 used for positions \[m] and velocities [m/s].
 pub type Vec3 = nalgebra::Vector3<f64>;

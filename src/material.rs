@@ -9,11 +9,11 @@ use crate::hertz::{self, ContactLaw};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Material {
-    /// R [m], particle radius. Default 0.5e-3 (the paper's 1 mm spheres).
+    /// R \[m], particle radius. Default 0.5e-3 (the paper's 1 mm spheres).
     pub radius: f64,
     /// ρ_p [kg m^-3], material density. Default 2500.
     pub density: f64,
-    /// E [Pa], Young's modulus. Default 1e7.
+    /// E \[Pa], Young's modulus. Default 1e7.
     pub youngs_modulus: f64,
     /// σ [–], Poisson ratio, in (−1, 0.5). Default 0.3.
     pub poisson_ratio: f64,
@@ -33,11 +33,11 @@ impl Default for Material {
 /// Constants derived from a [`Material`], computed once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MaterialConstants {
-    /// R [m].
+    /// R \[m].
     pub radius: f64,
-    /// m = (4/3) π R³ ρ_p [kg].
+    /// m = (4/3) π R³ ρ_p \[kg].
     pub mass: f64,
-    /// Γ = 16 R³ E / (15 (1 − σ²)) [J] (Eq. 3).
+    /// Γ = 16 R³ E / (15 (1 − σ²)) \[J] (Eq. 3).
     pub gamma: f64,
     /// Sphere–sphere law, k = sqrt(2R) E / (3 (1 − σ²)), μ = m/2.
     pub pair: ContactLaw,

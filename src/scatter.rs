@@ -62,11 +62,11 @@ pub struct Orbit {
     pub normal_speed: f64,
     /// Tangential relative speed at the touch [m/s].
     pub tangential_speed: f64,
-    /// Peak overlap δ_m [m].
+    /// Peak overlap δ_m \[m].
     pub peak_overlap: f64,
-    /// Contact duration [s].
+    /// Contact duration \[s].
     pub duration: f64,
-    /// Angle the relative coordinate sweeps during the contact [rad].
+    /// Angle the relative coordinate sweeps during the contact \[rad].
     pub angle: f64,
     /// Pair virial of the whole contact, ∫ |r| F dt [J s].
     pub virial: f64,
@@ -75,13 +75,13 @@ pub struct Orbit {
 /// The relative state of a contact at some time inside it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OrbitPoint {
-    /// Relative position r_b − r_a [m] (|r| ≤ σ).
+    /// Relative position r_b − r_a \[m] (|r| ≤ σ).
     pub separation: Vec3,
     /// Relative velocity v_b − v_a [m/s].
     pub velocity: Vec3,
-    /// Overlap now [m].
+    /// Overlap now \[m].
     pub overlap: f64,
-    /// Largest overlap so far [m].
+    /// Largest overlap so far \[m].
     pub peak_so_far: f64,
     /// Virial since the touch, ∫ |r| F dt [J s].
     pub virial_so_far: f64,
@@ -96,7 +96,7 @@ struct Plane {
 }
 
 impl Scatterer {
-    /// Solver for `law` (pair law: μ = m/2) at touch distance `sigma` [m].
+    /// Solver for `law` (pair law: μ = m/2) at touch distance `sigma` \[m].
     pub fn new(law: ContactLaw, sigma: f64) -> Self {
         Self::with_nodes(law, sigma, ORBIT_NODES)
     }
@@ -126,12 +126,12 @@ impl Scatterer {
         }
     }
 
-    /// Touch distance σ [m].
+    /// Touch distance σ \[m].
     pub fn sigma(&self) -> f64 {
         self.sigma
     }
 
-    /// Peak overlap δ_m [m]: the root of c δ^{5/2} + v_t² δ (2σ − δ)/(σ − δ)² = v_n²,
+    /// Peak overlap δ_m \[m]: the root of c δ^{5/2} + v_t² δ (2σ − δ)/(σ − δ)² = v_n²,
     /// by Newton's method from the head-on overlap (the function is convex
     /// and increasing, so the iterates fall monotonically onto the root).
     pub fn peak_overlap(&self, normal_speed: f64, tangential_speed: f64) -> f64 {
@@ -233,7 +233,7 @@ impl Scatterer {
         Some((orbit, radial * self.sigma, radial * vn + normal * vt))
     }
 
-    /// Relative state `elapsed` [s] after the touch (0 ≤ elapsed ≤
+    /// Relative state `elapsed` \[s] after the touch (0 ≤ elapsed ≤
     /// duration) of the contact that touched at (`separation`, `velocity`)
     /// and follows `orbit`.
     pub fn state_at(
@@ -370,7 +370,7 @@ impl Scatterer {
         }
     }
 
-    /// Elastic energy (2/5) k δ^{5/2} [J] at overlap `overlap` [m].
+    /// Elastic energy (2/5) k δ^{5/2} \[J] at overlap `overlap` \[m].
     pub fn energy(&self, overlap: f64) -> f64 {
         self.law.energy(overlap)
     }

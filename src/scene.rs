@@ -28,7 +28,7 @@ pub const RANDOM_PLACEMENT_MAX_VOLUME_FRACTION: f64 = 0.36;
 /// Upper bound on any volume fraction: FCC close packing is π/(3√2) ≈ 0.7405.
 pub const MAX_VOLUME_FRACTION: f64 = 0.74;
 
-/// Conservative memory cost of one particle across all modes [bytes]: state,
+/// Conservative memory cost of one particle across all modes \[bytes]: state,
 /// neighbour grid, calendar entries, contact bookkeeping and observers.
 pub const BYTES_PER_PARTICLE: u64 = 1024;
 
@@ -104,7 +104,7 @@ pub struct Domain {
     /// when `lengths` is not given. Give one of the two, not both.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub volume_fraction: Option<f64>,
-    /// [Lx, Ly, Lz] [m], explicit box lengths (then ν follows from N).
+    /// [Lx, Ly, Lz] \[m], explicit box lengths (then ν follows from N).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lengths: Option<[f64; 3]>,
     /// Relative box lengths [–] used with `volume_fraction`. Default [1, 1, 1].
@@ -236,7 +236,7 @@ pub struct Engine {
     /// initial T, or 2 u_w for a start at rest).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference_speed: Option<f64>,
-    /// Explicit DEM time step [s]; overrides the rule above.
+    /// Explicit DEM time step \[s]; overrides the rule above.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
 }
@@ -260,7 +260,7 @@ impl Default for Engine {
 pub enum Span {
     /// In Enskog mean free times t_f (Eq. 25) at the initial state [–].
     FreeTimes(f64),
-    /// In seconds [s].
+    /// In seconds \[s].
     Seconds(f64),
     /// Until this many contacts (or collisions) per particle have happened [–].
     CollisionsPerParticle(f64),
@@ -415,7 +415,7 @@ impl Scene {
         }
     }
 
-    /// Box lengths [m] (from `lengths`, or from ν, N and `aspect`).
+    /// Box lengths \[m] (from `lengths`, or from ν, N and `aspect`).
     pub fn box_lengths(&self) -> [f64; 3] {
         if let Some(l) = self.domain.lengths {
             return l;
@@ -436,7 +436,7 @@ impl Scene {
             / (l[0] * l[1] * l[2])
     }
 
-    /// Estimated peak memory of a run [bytes].
+    /// Estimated peak memory of a run \[bytes].
     pub fn estimated_memory(&self) -> u64 {
         (self.domain.n_particles as u64).saturating_mul(BYTES_PER_PARTICLE) + (16 << 20)
     }

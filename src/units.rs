@@ -21,12 +21,12 @@ use std::f64::consts::PI;
 use crate::hertz::ContactLaw;
 use crate::theory::hard_sphere;
 
-/// Volume of one sphere (4/3) π R³ [m³] for `radius` [m].
+/// Volume of one sphere (4/3) π R³ \[m³] for `radius` \[m].
 pub fn particle_volume(radius: f64) -> f64 {
     4.0 / 3.0 * PI * radius.powi(3)
 }
 
-/// m = (4/3) π R³ ρ_p [kg] for `radius` [m] and `density` [kg m⁻³].
+/// m = (4/3) π R³ ρ_p \[kg] for `radius` \[m] and `density` [kg m⁻³].
 pub fn particle_mass(radius: f64, density: f64) -> f64 {
     particle_volume(radius) * density
 }
@@ -76,7 +76,7 @@ pub fn piston_mach_number(piston_speed: f64, temperature: f64) -> f64 {
     piston_speed / (5.0 * temperature / 3.0).sqrt()
 }
 
-/// Dilute mean free path λ₀ = R / (3 √2 ν) [m] (Eq. 25).
+/// Dilute mean free path λ₀ = R / (3 √2 ν) \[m] (Eq. 25).
 pub fn mean_free_path(radius: f64, volume_fraction: f64) -> f64 {
     radius / (3.0 * 2f64.sqrt() * volume_fraction)
 }
@@ -91,14 +91,14 @@ pub fn mean_impact_speed(temperature: f64) -> f64 {
     2.0 / 3.0 * 2f64.sqrt() * mean_speed(temperature)
 }
 
-/// Enskog mean free time t_f = R / (3 √2 ν ⟨c⟩ g(ν)) [s] (Eq. 25), with g
+/// Enskog mean free time t_f = R / (3 √2 ν ⟨c⟩ g(ν)) \[s] (Eq. 25), with g
 /// the Percus–Yevick contact value at ν (Eq. 24).
 pub fn mean_free_time(radius: f64, volume_fraction: f64, temperature: f64) -> f64 {
     mean_free_path(radius, volume_fraction)
         / (mean_speed(temperature) * hard_sphere::contact_value_py(volume_fraction))
 }
 
-/// Hertz contact duration at the paper's mean impact speed (Eq. 23) [s].
+/// Hertz contact duration at the paper's mean impact speed (Eq. 23) \[s].
 pub fn contact_time_at_mean_impact(pair: &ContactLaw, temperature: f64) -> f64 {
     pair.duration(mean_impact_speed(temperature))
 }

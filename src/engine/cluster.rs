@@ -81,7 +81,7 @@ impl Watch {
 pub const QUIET_WINDOW: f64 = 1.25;
 
 /// Most members of a cluster of several contacts that may go quiet
-/// ([`EventEngine::try_quiet_many`]; its pair check is quadratic) [–].
+/// (`EventEngine::try_quiet_many`; its pair check is quadratic) [–].
 pub const MAX_QUIET_MEMBERS: usize = 8;
 
 /// Safety factor on the energy-bound margin of a quiet cluster of several

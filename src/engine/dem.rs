@@ -75,9 +75,9 @@ const IDLE: u64 = u64::MAX;
 /// Knobs of the DEM engine. Plain data; [`DemConfig::new`] gives the defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DemConfig {
-    /// Global time step dt [s] (> 0).
+    /// Global time step dt \[s] (> 0).
     pub dt: f64,
-    /// Verlet skin [m] (≥ 0): lists hold pairs closer than 2R + skin and are
+    /// Verlet skin \[m] (≥ 0): lists hold pairs closer than 2R + skin and are
     /// rebuilt when a particle has moved skin/2. Default 0.25 diameters (see
     /// `notes/dem.md` for the measured optimum). Reduced automatically when a
     /// periodic axis is shorter than 2 (2R + skin).
@@ -91,7 +91,7 @@ pub struct DemConfig {
 }
 
 impl DemConfig {
-    /// Defaults for a time step `dt` [s] and particles of `radius` [m].
+    /// Defaults for a time step `dt` \[s] and particles of `radius` \[m].
     pub fn new(dt: f64, radius: f64) -> Self {
         Self {
             dt,
@@ -366,7 +366,7 @@ impl Dem {
         &self.config
     }
 
-    /// Time step dt [s].
+    /// Time step dt \[s].
     pub fn dt(&self) -> f64 {
         self.config.dt
     }
@@ -376,7 +376,7 @@ impl Dem {
         self.step
     }
 
-    /// Simulated time [s] (start time + steps × dt, no accumulated round-off).
+    /// Simulated time \[s] (start time + steps × dt, no accumulated round-off).
     pub fn time(&self) -> f64 {
         self.t0 + self.step as f64 * self.config.dt
     }
@@ -399,7 +399,7 @@ impl Dem {
         &self.ended
     }
 
-    /// Start time [s] (first step with overlap) of the oldest contact still
+    /// Start time \[s] (first step with overlap) of the oldest contact still
     /// open, pair or wall (+∞ when none).
     pub fn earliest_open_contact(&self) -> f64 {
         let pairs = self
@@ -419,7 +419,7 @@ impl Dem {
         &self.ids
     }
 
-    /// Positions [m] in storage order (periodic axes unwrapped by less than
+    /// Positions \[m] in storage order (periodic axes unwrapped by less than
     /// one box length since the last list build).
     pub fn positions(&self) -> &[[f64; 3]] {
         &self.positions
@@ -460,7 +460,7 @@ impl Dem {
         }
     }
 
-    /// Distance [m] from the piston to the far wall of its axis (None without a piston).
+    /// Distance \[m] from the piston to the far wall of its axis (None without a piston).
     pub fn piston_gap(&self) -> Option<f64> {
         self.boundaries.piston.map(|p| {
             self.boundaries.upper_wall(p.axis) - self.boundaries.lower_wall(p.axis, self.time())

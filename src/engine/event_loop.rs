@@ -129,7 +129,7 @@ pub struct EventStatistics {
     /// Exact contacts taken after a neighbour within the margins was
     /// checked against the members' true paths (`engine::exact`).
     pub exact_near_certified: u64,
-    /// Largest cluster seen [particles].
+    /// Largest cluster seen \[particles].
     pub largest_cluster: u64,
     /// Popped events whose re-check failed (receding pair, dissolved cluster).
     pub rejected: u64,
@@ -144,7 +144,7 @@ pub struct EventStatistics {
     pub predictions: u64,
     /// Pair predictions computed (stored or not).
     pub pair_checks: u64,
-    /// Seconds spent in the event loop [s].
+    /// Seconds spent in the event loop \[s].
     pub loop_seconds: f64,
 }
 
@@ -163,15 +163,15 @@ impl EventStatistics {
 /// One finished contact (hybrid) or collision (hard, zero duration).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ContactRecord {
-    /// Touch time [s].
+    /// Touch time \[s].
     pub start: f64,
-    /// Separation time [s], the exact zero crossing inside the last drift.
+    /// Separation time \[s], the exact zero crossing inside the last drift.
     pub end: f64,
     /// Normal approach speed at the touch [m/s].
     pub impact_speed: f64,
-    /// Largest overlap seen at a sub-step [m].
+    /// Largest overlap seen at a sub-step \[m].
     pub peak_overlap: f64,
-    /// Largest cluster the contact belonged to [particles].
+    /// Largest cluster the contact belonged to \[particles].
     pub largest_cluster: u32,
     /// Whether the contact was with a wall or the piston.
     pub wall: bool,
@@ -591,7 +591,7 @@ impl<C: Calendar> EventEngine<C> {
         self.particles.is_empty()
     }
 
-    /// Absolute simulated time of the last processed event [s].
+    /// Absolute simulated time of the last processed event \[s].
     pub fn time(&self) -> f64 {
         self.origin + self.now
     }
@@ -1341,7 +1341,7 @@ impl<C: Calendar> EventEngine<C> {
         })
     }
 
-    /// Processes events until the absolute time `t_end` [s]; afterwards
+    /// Processes events until the absolute time `t_end` \[s]; afterwards
     /// [`Self::snapshot`] gives the state at `t_end`.
     pub fn run_until(&mut self, t_end: f64) -> Result<(), Error> {
         let start = Instant::now();
@@ -1888,7 +1888,7 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    /// Elastic energy of all open contacts at the current time [J].
+    /// Elastic energy of all open contacts at the current time \[J].
     pub fn elastic_energy(&self) -> f64 {
         let t = self.now;
         let mut energy = 0.0;
@@ -1904,7 +1904,7 @@ impl<C: Calendar> EventEngine<C> {
         energy + self.window_totals().0
     }
 
-    /// Start time [s] of the oldest contact still open (+∞ when none):
+    /// Start time \[s] of the oldest contact still open (+∞ when none):
     /// observers use it to know that no contact which started earlier can
     /// still end.
     pub fn earliest_open_contact(&self) -> f64 {

@@ -21,13 +21,13 @@
 //! predicts the member's touches after the contact (from t₁ on), so an exact
 //! contact costs about one hard-sphere collision plus the quadrature. A free
 //! neighbour found that close is a candidate, checked against the member's
-//! true path sampled along the orbit ([`EventEngine::path_clear`]). A
-//! neighbour in a cluster, more than [`MAX_CANDIDATES`] candidates, a
+//! true path sampled along the orbit (`EventEngine::path_clear`). A
+//! neighbour in a cluster, more than `MAX_CANDIDATES` candidates, a
 //! failed path check or a wall sends the pair to the resolved path instead
 //! (nothing has been changed by then).
 //!
 //! Whoever changes its line during a window re-predicts against the
-//! members with the margin ([`EventEngine::predict_pair`], the quiet scan):
+//! members with the margin (`EventEngine::predict_pair`, the quiet scan):
 //! if it could come within reach before t₁, the contact is *demoted*: the
 //! members are put on their exact state at that instant
 //! ([`crate::scatter::Scatterer::state_at`]) and the contact continues as a

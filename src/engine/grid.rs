@@ -25,7 +25,7 @@ const NONE: u32 = u32::MAX;
 pub struct Grid {
     /// Cells per axis.
     pub cells: [usize; 3],
-    /// Cell width per axis [m].
+    /// Cell width per axis \[m].
     pub width: [f64; 3],
     periodic: [bool; 3],
     head: Vec<u32>,
@@ -43,7 +43,7 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// A grid for `n` particles in `boundaries`, cells at least `min_width` [m] wide.
+    /// A grid for `n` particles in `boundaries`, cells at least `min_width` \[m] wide.
     pub fn new(boundaries: &Boundaries, n: usize, min_width: f64) -> Self {
         let l = boundaries.lengths;
         let volume = l[0] * l[1] * l[2];
@@ -134,9 +134,9 @@ impl Grid {
         }
     }
 
-    /// [`Self::for_each_in_block`] for a point `position` [m] inside cell
+    /// [`Self::for_each_in_block`] for a point `position` \[m] inside cell
     /// `index`, leaving out the cells of an interior block (one cell inside
-    /// every face) whose nearest point is farther than √`reach2` [m] from
+    /// every face) whose nearest point is farther than √`reach2` \[m] from
     /// it: with cells about as wide as the reach, 6 of the 27 on average
     /// (edge and corner cells), so every particle within reach is visited,
     /// in the same order, with about a quarter fewer candidates. A
@@ -242,7 +242,7 @@ impl Grid {
         }
     }
 
-    /// Whether two particles in one interior block ([`Self::interior`]) are
+    /// Whether two particles in one interior block (`Self::interior`) are
     /// always closer than half the box length along every periodic axis,
     /// so that their plain separation is the minimum image: true with at
     /// least 5 cells on every periodic axis (they are at most 2 cell widths
@@ -294,7 +294,7 @@ impl Grid {
         self.head.is_empty()
     }
 
-    /// Integer coordinates of the cell holding `position` [m] (clamped into the grid).
+    /// Integer coordinates of the cell holding `position` \[m] (clamped into the grid).
     #[inline]
     pub fn coords_of(&self, position: &Vec3) -> [usize; 3] {
         // For y ≥ 0 truncation is floor, and y in (−1, 0) or NaN gives 0
@@ -328,7 +328,7 @@ impl Grid {
         [x as usize, y as usize, z as usize]
     }
 
-    /// Lower and upper corner [m] of a cell.
+    /// Lower and upper corner \[m] of a cell.
     #[inline]
     pub fn bounds(&self, index: u32) -> (Vec3, Vec3) {
         let c = self.coords(index);
@@ -453,7 +453,7 @@ impl Grid {
     /// (a valid cell index: `index < self.len()`, else a panic or nonsense)
     /// (each once, also when a periodic axis has fewer than 3 cells), x
     /// outermost, z innermost, each axis in the order of
-    /// [`Self::axis_neighbours`].
+    /// `Self::axis_neighbours`.
     #[inline]
     pub fn for_each_neighbour_cell(&self, index: u32, mut f: impl FnMut(u32)) {
         let c = self.coords(index);

@@ -41,11 +41,11 @@ pub fn default_skin(nu: f64) -> Option<f64> {
 /// The neighbour shells (see the module docs).
 #[derive(Debug, Clone)]
 pub struct Shells {
-    /// Shell thickness [m]: every particle stays within it of its centre.
+    /// Shell thickness \[m]: every particle stays within it of its centre.
     pub skin: f64,
     /// Squared centre distance below which two particles are neighbours [m²].
     reach2: f64,
-    /// Centre of each particle's shell [m], wrapped into the box.
+    /// Centre of each particle's shell \[m], wrapped into the box.
     pub centre: Vec<Vec3>,
     stride: usize,
     count: Vec<u32>,
@@ -56,7 +56,7 @@ pub struct Shells {
 }
 
 impl Shells {
-    /// Whether shells of thickness `skin` [m] work in `boundaries` with a grid
+    /// Whether shells of thickness `skin` \[m] work in `boundaries` with a grid
     /// whose cells are `grid.width` wide: every periodic axis needs at least
     /// 3 cells (so the 27-cell block holds every centre within reach) and a
     /// length above 2 (2R + 4 skin), so that a listed pair has one image that
@@ -110,7 +110,7 @@ impl Shells {
         shells
     }
 
-    /// Centre distance [m] below which two particles are neighbours: 2R +
+    /// Centre distance \[m] below which two particles are neighbours: 2R +
     /// 2 skin, plus 1e-9 of 2R against round-off. The grid's cells must be
     /// at least this wide ([`Self::fit`]).
     pub fn reach(sigma: f64, skin: f64) -> f64 {
@@ -236,7 +236,7 @@ impl Shells {
         self.old = old;
     }
 
-    /// Delay [s] until a particle at `offset` [m] from its centre, moving at
+    /// Delay \[s] until a particle at `offset` \[m] from its centre, moving at
     /// `velocity` [m/s], reaches its shell; `None` if it does not move or
     /// its line is not finite (such a particle never gets an event).
     /// Numerically stable root of |offset + v t|² = skin² (the particle is

@@ -57,11 +57,11 @@ pub struct RunSummary {
     pub mean_peak_overlap_over_diameter: f64,
     /// Relative change of E − W_piston over the measured stretch [–].
     pub energy_relative_drift: f64,
-    /// Simulated time, equilibration included [s].
+    /// Simulated time, equilibration included \[s].
     pub simulated_time: f64,
-    /// Simulated time of the measured stretch [s].
+    /// Simulated time of the measured stretch \[s].
     pub measured_time: f64,
-    /// Wall-clock seconds of the whole run, equilibration included [s].
+    /// Wall-clock seconds of the whole run, equilibration included \[s].
     pub wall_seconds: f64,
     /// Events processed, equilibration included [–] (0 in DEM).
     pub events: u64,
@@ -103,9 +103,9 @@ pub struct ShockSummary {
     pub shock_temperature_ratio_stderr: f64,
     /// ν₁ [–].
     pub post_shock_volume_fraction: f64,
-    /// Mean force per area on the piston over the fit window [Pa].
+    /// Mean force per area on the piston over the fit window \[Pa].
     pub piston_pressure: f64,
-    /// [first, last] profile sample of the fit [s].
+    /// [first, last] profile sample of the fit \[s].
     pub shock_fit_window: [f64; 2],
     /// Profile samples in the fit [–].
     pub shock_fit_samples: usize,
@@ -139,7 +139,7 @@ impl ShockSummary {
 /// What only a DEM run reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct DemDetails {
-    /// dt [s].
+    /// dt \[s].
     pub dt: f64,
     /// How dt was chosen.
     pub dt_rule: DtRule,
@@ -155,11 +155,11 @@ pub struct DemDetails {
     pub threads: usize,
     /// max over steps of |E − W_piston − start value| / the drift's scale [–].
     pub energy_max_relative_deviation: f64,
-    /// Enskog t_f at T₀ (Eq. 25) [s].
+    /// Enskog t_f at T₀ (Eq. 25) \[s].
     pub enskog_mean_free_time: f64,
-    /// t_c(v_c) at T₀ (Eqs. 22–23) [s].
+    /// t_c(v_c) at T₀ (Eqs. 22–23) \[s].
     pub contact_time: f64,
-    /// Verlet skin used [m].
+    /// Verlet skin used \[m].
     pub skin: f64,
     /// Verlet list builds [–].
     pub neighbour_rebuilds: u64,
@@ -190,9 +190,9 @@ pub struct Parts<'a> {
     pub rescales: usize,
     /// Relative energy drift over the measured stretch [–].
     pub energy_relative_drift: f64,
-    /// Simulated time, equilibration included [s].
+    /// Simulated time, equilibration included \[s].
     pub simulated_time: f64,
-    /// Wall-clock seconds [s].
+    /// Wall-clock seconds \[s].
     pub wall_seconds: f64,
     /// Events [–].
     pub events: u64,

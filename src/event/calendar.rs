@@ -60,10 +60,10 @@ use crate::event::record::{Event, ParticleId, Stamp};
 /// Why the calendar refused an event or a re-basing.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum CalendarError {
-    /// The event time (or re-basing offset) is NaN or infinite [s].
+    /// The event time (or re-basing offset) is NaN or infinite \[s].
     #[error("event time {time} s is not finite")]
     NonFiniteTime {
-        /// The offending time [s].
+        /// The offending time \[s].
         time: f64,
     },
     /// The event names a particle the calendar was not built for.
@@ -145,7 +145,7 @@ pub trait Calendar {
         false
     }
 
-    /// Subtracts `offset` [s] from every stored time (see the module docs
+    /// Subtracts `offset` \[s] from every stored time (see the module docs
     /// for the precision argument). Stale entries may be dropped on the way.
     /// A non-finite offset is refused and changes nothing.
     fn rebase(&mut self, offset: f64) -> Result<(), CalendarError>;

@@ -3,11 +3,11 @@
 //! loop (hard and hybrid modes, DESIGN §3) is written against this API.
 //!
 //! The three concerns live apart, as in DynamO (STYLE habit 7):
-//! * [`record`]: what an event is: time [s], kind named by its source,
+//! * [`record`]: what an event is: time \[s], kind named by its source,
 //!   the ids involved, the validity stamps captured at prediction, and a
 //!   total order for ties;
 //! * [`predict`]: *when* things happen on straight lines, as pure
-//!   functions returning `Option<f64>` delays [s] (`None` = no event), with
+//!   functions returning `Option<f64>` delays \[s] (`None` = no event), with
 //!   the round-off rules of Bannerman, Lue & Lue 2014;
 //! * [`calendar`]: *in what order*: one time-ordered queue with lazy
 //!   invalidation by per-particle counters, and time re-basing for long

@@ -134,7 +134,7 @@ impl EventKind {
 /// the NaN and infinity corners of `total_cmp` never matter.
 #[derive(Debug, Clone, Copy)]
 pub struct Event {
-    /// When it happens [s], on the calendar's current time origin (see
+    /// When it happens \[s], on the calendar's current time origin (see
     /// [`crate::event::calendar`] for re-basing).
     pub time: f64,
     /// What happens, with the ids of the other bodies involved.
@@ -156,7 +156,7 @@ impl Event {
         }
     }
 
-    /// A pair touch of `particle` and `partner` at `time` [s], with both
+    /// A pair touch of `particle` and `partner` at `time` \[s], with both
     /// counters as captured at prediction.
     pub fn pair_touch(
         time: f64,
@@ -176,7 +176,7 @@ impl Event {
         )
     }
 
-    /// A system event (sample, stop) at `time` [s]; it has no owner and is
+    /// A system event (sample, stop) at `time` \[s]; it has no owner and is
     /// never invalidated by counters.
     pub fn system(time: f64, kind: EventKind) -> Self {
         Self {

@@ -19,7 +19,7 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
-    /// A grid over `boundaries` whose cells are at least `min_width` [m] wide.
+    /// A grid over `boundaries` whose cells are at least `min_width` \[m] wide.
     pub fn new(boundaries: &Boundaries, min_width: f64) -> Self {
         let dims: [usize; 3] = std::array::from_fn(|a| {
             ((boundaries.lengths[a] / min_width).floor() as usize).clamp(1, 1 << 10)
@@ -40,7 +40,7 @@ impl CellGrid {
         self.dims
     }
 
-    /// Bins `positions` [m] (wrapped into the box on periodic axes; on walled
+    /// Bins `positions` \[m] (wrapped into the box on periodic axes; on walled
     /// axes a centre slightly outside goes to the edge cell).
     pub fn bin(&mut self, positions: &[[f64; 3]]) {
         let n = positions.len();

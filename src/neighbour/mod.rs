@@ -38,7 +38,7 @@ impl Image {
         }
     }
 
-    /// Separation `to − from` [m], shortest image on the periodic axes.
+    /// Separation `to − from` \[m], shortest image on the periodic axes.
     /// Valid when |to − from| < 1.5 L on each periodic axis.
     #[inline(always)]
     pub fn separation(&self, from: &[f64; 3], to: &[f64; 3]) -> [f64; 3] {
@@ -81,7 +81,7 @@ impl Image {
         code
     }
 
-    /// The shift vectors [m] of the codes of [`Self::shift_code`] (32
+    /// The shift vectors \[m] of the codes of [`Self::shift_code`] (32
     /// entries so that a 5-bit code indexes without a bounds check; 27..31 unused).
     pub fn shifts(&self) -> [[f64; 3]; 32] {
         std::array::from_fn(|code| {
@@ -97,7 +97,7 @@ impl Image {
     }
 }
 
-/// |d|² [m²].
+/// |d|² \[m²].
 #[inline(always)]
 pub fn norm2(d: &[f64; 3]) -> f64 {
     d[0] * d[0] + d[1] * d[1] + d[2] * d[2]

@@ -58,7 +58,7 @@ impl Histogram {
         })
     }
 
-    /// Adds one value [SI].
+    /// Adds one value \[SI].
     pub fn add(&mut self, value: f64) {
         let x = value / self.unit_si / self.bin_width;
         if x >= 0.0 && x < self.counts.len() as f64 {
@@ -81,13 +81,13 @@ pub struct ContactSummary {
     pub contacts: u64,
     /// Wall contacts that ended in the measured stretch [–].
     pub wall_contacts: u64,
-    /// Mean pair-contact duration t_c [s] (0 in hard mode).
+    /// Mean pair-contact duration t_c \[s] (0 in hard mode).
     pub mean_contact_duration: f64,
-    /// Its standard error [s].
+    /// Its standard error \[s].
     pub mean_contact_duration_stderr: f64,
-    /// Measured mean free time t_f = N τ / (2 C) [s].
+    /// Measured mean free time t_f = N τ / (2 C) \[s].
     pub mean_free_time: f64,
-    /// Its standard error [s].
+    /// Its standard error \[s].
     pub mean_free_time_stderr: f64,
     /// Measured t_c / t_f [–].
     pub tc_over_tf: f64,
@@ -100,11 +100,11 @@ pub struct ContactSummary {
     pub multibody_fraction: Option<f64>,
     /// Mean normal impact speed of pair contacts [m/s].
     pub mean_impact_speed: f64,
-    /// Mean peak overlap of pair contacts [m].
+    /// Mean peak overlap of pair contacts \[m].
     pub mean_peak_overlap: f64,
-    /// Mean wall-contact duration [s] (NaN without wall contacts).
+    /// Mean wall-contact duration \[s] (NaN without wall contacts).
     pub mean_wall_contact_duration: f64,
-    /// Mean time a particle spends between two contacts [s].
+    /// Mean time a particle spends between two contacts \[s].
     pub mean_time_between_contacts: f64,
     /// Times between contacts counted [–].
     pub times_between_contacts: u64,
@@ -135,15 +135,15 @@ pub struct ContactStatistics {
     measure_start: f64,
     /// Pair contacts ended [–].
     pub pair_contacts: u64,
-    /// Σ duration over pair contacts [s].
+    /// Σ duration over pair contacts \[s].
     pub pair_duration_sum: f64,
     /// Σ impact speed over pair contacts [m/s].
     pub pair_impact_speed_sum: f64,
-    /// Σ peak overlap over pair contacts [m].
+    /// Σ peak overlap over pair contacts \[m].
     pub pair_peak_overlap_sum: f64,
     /// Wall contacts ended [–].
     pub wall_contacts: u64,
-    /// Σ duration over wall contacts [s].
+    /// Σ duration over wall contacts \[s].
     pub wall_duration_sum: f64,
     multibody: u64,
     clusters_tracked: bool,
@@ -198,7 +198,7 @@ impl ContactStatistics {
         }
     }
 
-    /// Mean pair-contact duration [s] (NaN without contacts).
+    /// Mean pair-contact duration \[s] (NaN without contacts).
     pub fn mean_pair_duration(&self) -> f64 {
         self.pair_duration_sum / self.pair_contacts as f64
     }
@@ -208,12 +208,12 @@ impl ContactStatistics {
         self.pair_impact_speed_sum / self.pair_contacts as f64
     }
 
-    /// Mean peak overlap of pair contacts [m].
+    /// Mean peak overlap of pair contacts \[m].
     pub fn mean_pair_peak_overlap(&self) -> f64 {
         self.pair_peak_overlap_sum / self.pair_contacts as f64
     }
 
-    /// Mean wall-contact duration [s].
+    /// Mean wall-contact duration \[s].
     pub fn mean_wall_duration(&self) -> f64 {
         self.wall_duration_sum / self.wall_contacts as f64
     }

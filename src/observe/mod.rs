@@ -46,21 +46,21 @@ pub struct RunInfo {
     pub mode: &'static str,
     /// N [–].
     pub n_particles: usize,
-    /// m [kg].
+    /// m \[kg].
     pub mass: f64,
-    /// R [m].
+    /// R \[m].
     pub radius: f64,
-    /// Global time step [s] of a fixed-step engine (None for event-driven ones).
+    /// Global time step \[s] of a fixed-step engine (None for event-driven ones).
     pub dt: Option<f64>,
     /// Total number of steps planned, when known in advance (for progress bars).
     pub planned_steps: Option<u64>,
     /// Reference temperature T₀ of the scene [m² s⁻²] (0 for a start at
     /// rest): the unit of the impact-speed histogram is sqrt(T₀).
     pub temperature: f64,
-    /// t_c(v_c) at T₀ (Eqs. 22–23) [s]: the unit of the contact-duration
+    /// t_c(v_c) at T₀ (Eqs. 22–23) \[s]: the unit of the contact-duration
     /// histogram (NaN for a start at rest).
     pub contact_time: f64,
-    /// Enskog mean free time at T₀ (Eq. 25) [s]: the unit of the histogram
+    /// Enskog mean free time at T₀ (Eq. 25) \[s]: the unit of the histogram
     /// of times between contacts (NaN for a start at rest).
     pub mean_free_time: f64,
     /// Samples per fine block of the averaging observers [–] (their error
@@ -76,18 +76,18 @@ pub struct RunInfo {
 pub struct Thermo {
     /// N [–].
     pub n_particles: usize,
-    /// m [kg].
+    /// m \[kg].
     pub mass: f64,
-    /// ½ m Σ|v|² [J], lab frame.
+    /// ½ m Σ|v|² \[J], lab frame.
     pub kinetic: f64,
-    /// ½ m Σ|v − u|² = (3/2) N m T [J], u the mean velocity (equal to
+    /// ½ m Σ|v − u|² = (3/2) N m T \[J], u the mean velocity (equal to
     /// `kinetic` in a periodic box at zero momentum).
     pub peculiar_kinetic: f64,
-    /// Σ over current contacts of (2/5) k δ^{5/2} [J] (Eq. 3; walls with k_wall).
+    /// Σ over current contacts of (2/5) k δ^{5/2} \[J] (Eq. 3; walls with k_wall).
     pub elastic: f64,
     /// T = Σ|v − u|² / (3N) [m² s⁻²] (§0).
     pub temperature: f64,
-    /// W = Σ_pairs r_ij·F_ij + Σ_wall contacts h F [J]: the contact virial,
+    /// W = Σ_pairs r_ij·F_ij + Σ_wall contacts h F \[J]: the contact virial,
     /// with a wall contact counted as a pair whose partner sits on the wall
     /// plane at the centre's distance h (so that (2 K_pec + W)/(3V) is the
     /// pressure the walls feel), at this instant. Event-driven engines report
@@ -98,22 +98,22 @@ pub struct Thermo {
     /// sum over sub-steps in hybrid mode; the trapezoid rule over steps in
     /// DEM). z over a stretch is 1 + ΔI/(3 N m ∫T dt).
     pub virial_integral: f64,
-    /// V [m³] between the walls (the whole box on periodic axes) at this time.
+    /// V \[m³] between the walls (the whole box on periodic axes) at this time.
     pub volume: f64,
     /// Σ m v [kg m/s].
     pub momentum: [f64; 3],
-    /// Work done by the piston on the particles since t = 0 [J] (zero
+    /// Work done by the piston on the particles since t = 0 \[J] (zero
     /// without a piston); E − W_piston is the conserved quantity.
     pub piston_work: f64,
 }
 
 impl Thermo {
-    /// Total energy, kinetic plus elastic [J].
+    /// Total energy, kinetic plus elastic \[J].
     pub fn total_energy(&self) -> f64 {
         self.kinetic + self.elastic
     }
 
-    /// Virial pressure p = (2 K_pec + W) / (3V) [Pa] (DESIGN.md §5).
+    /// Virial pressure p = (2 K_pec + W) / (3V) \[Pa] (DESIGN.md §5).
     pub fn pressure(&self) -> f64 {
         (2.0 * self.peculiar_kinetic + self.virial) / (3.0 * self.volume)
     }
@@ -154,20 +154,20 @@ pub struct ContactRecord {
     pub particle: u32,
     /// The other body.
     pub partner: Partner,
-    /// Time of the first step with overlap [s].
+    /// Time of the first step with overlap \[s].
     pub start_time: f64,
-    /// Time of the first step without overlap [s].
+    /// Time of the first step without overlap \[s].
     pub end_time: f64,
-    /// end_time − start_time [s].
+    /// end_time − start_time \[s].
     pub duration: f64,
     /// Normal approach speed [m/s] estimated at the first step of the
     /// contact (from the half-step velocities just before it: the
     /// pre-contact speed when nothing else acted).
     pub impact_speed: f64,
-    /// Largest overlap δ seen at a step [m].
+    /// Largest overlap δ seen at a step \[m].
     pub peak_overlap: f64,
     /// Largest cluster (connected component of the contact graph) the
-    /// contact belonged to [particles]; 0 when the engine does not track
+    /// contact belonged to \[particles]; 0 when the engine does not track
     /// clusters (DEM).
     pub largest_cluster: u32,
 }
@@ -184,7 +184,7 @@ impl ContactRecord {
 pub struct Sample<'a> {
     /// Steps (or events) done so far [–].
     pub step: u64,
-    /// Simulated time [s].
+    /// Simulated time \[s].
     pub time: f64,
     /// Equilibration or measurement.
     pub phase: Phase,
@@ -192,12 +192,12 @@ pub struct Sample<'a> {
     pub thermo: &'a Thermo,
     /// Particle ids in the engine's storage order (it may sort particles).
     pub ids: &'a [u32],
-    /// Positions [m] in storage order (periodic axes possibly unwrapped by
+    /// Positions \[m] in storage order (periodic axes possibly unwrapped by
     /// less than one box length).
     pub positions: &'a [[f64; 3]],
     /// Velocities [m/s] in storage order.
     pub velocities: &'a [[f64; 3]],
-    /// Start time [s] of the oldest contact still open (+∞ when none), or
+    /// Start time \[s] of the oldest contact still open (+∞ when none), or
     /// any lower bound of it (an earlier step's value is one).
     pub open_since: f64,
 }
@@ -270,7 +270,7 @@ impl<'a> Schedule<'a> {
         Ok(())
     }
 
-    /// The earliest time after `now` [s] at which a time trigger is due
+    /// The earliest time after `now` \[s] at which a time trigger is due
     /// (None when no trigger is timed). Event-driven engines stop there, so
     /// that time-triggered samples are taken at exactly their due times.
     pub fn next_due(&self, now: f64) -> Option<f64> {
@@ -280,7 +280,7 @@ impl<'a> Schedule<'a> {
             .min_by(f64::total_cmp)
     }
 
-    /// Whether any observer's trigger is due at `time` [s] (step triggers
+    /// Whether any observer's trigger is due at `time` \[s] (step triggers
     /// always are).
     pub fn due(&self, time: f64) -> bool {
         self.entries.iter().any(|(t, _)| match t {

@@ -107,7 +107,7 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    /// Frames of particles of radius `radius` [m] in `boundaries`, into
+    /// Frames of particles of radius `radius` \[m] in `boundaries`, into
     /// `dir/trajectory/frame_NNNNNN.xyz`.
     pub fn new(dir: &Path, boundaries: Boundaries, radius: f64) -> Self {
         Self {
@@ -251,7 +251,7 @@ pub struct RunFiles {
     pub profiles: Option<ProfileObserver>,
     /// `contacts.csv`.
     pub log: Option<ContactLog>,
-    /// Sampling interval `output.sample_every` in seconds [s].
+    /// Sampling interval `output.sample_every` in seconds \[s].
     pub every: f64,
 }
 
@@ -302,7 +302,7 @@ impl RunFiles {
     }
 
     /// Adds every open observer to `schedule`, the sampled ones due from
-    /// `from` [s] on every `every` seconds, the log on contacts only.
+    /// `from` \[s] on every `every` seconds, the log on contacts only.
     pub fn add_to<'a>(&'a mut self, schedule: &mut super::Schedule<'a>, from: f64) {
         let every = self.every;
         let timed = || super::Trigger::every_seconds_from(from, every);

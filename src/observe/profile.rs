@@ -15,7 +15,7 @@ use crate::system::{Boundaries, System};
 /// One bin of a slab profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Slab {
-    /// Bin centre along the axis [m].
+    /// Bin centre along the axis \[m].
     pub center: f64,
     /// Solid fraction ν of the bin [–] (particles counted by centre).
     pub volume_fraction: f64,
@@ -27,7 +27,7 @@ pub struct Slab {
     pub particles: usize,
 }
 
-/// Bin width of the profiles, 4R [m].
+/// Bin width of the profiles, 4R \[m].
 pub fn bin_width(radius: f64) -> f64 {
     4.0 * radius
 }
@@ -47,8 +47,8 @@ pub fn slab_profile(system: &System, axis: usize) -> Vec<Slab> {
     )
 }
 
-/// The slab profile along `axis` of particles of radius `radius` [m] given
-/// as (position [m], velocity [m/s]) pairs at `time` [s] in `boundaries`.
+/// The slab profile along `axis` of particles of radius `radius` \[m] given
+/// as (position \[m], velocity [m/s]) pairs at `time` \[s] in `boundaries`.
 pub fn slabs(
     boundaries: &Boundaries,
     radius: f64,
@@ -118,15 +118,15 @@ pub struct ProfileObserver {
     radius: f64,
     dir: Option<PathBuf>,
     text: String,
-    /// (time [s], slabs) of every sample.
+    /// (time \[s], slabs) of every sample.
     pub samples: Vec<(f64, Vec<Slab>)>,
-    /// (time [s], work done by the piston so far [J]) at every sample.
+    /// (time \[s], work done by the piston so far \[J]) at every sample.
     pub piston_work: Vec<(f64, f64)>,
 }
 
 impl ProfileObserver {
     /// Profiles along `axis` (0..3) of a box with `boundaries`, particles of
-    /// radius `radius` [m]; `dir` receives `profiles.csv`.
+    /// radius `radius` \[m]; `dir` receives `profiles.csv`.
     pub fn new(axis: usize, boundaries: Boundaries, radius: f64, dir: Option<PathBuf>) -> Self {
         Self {
             axis,
@@ -140,8 +140,8 @@ impl ProfileObserver {
         }
     }
 
-    /// Mean pressure on the piston [Pa] between the samples at or after
-    /// times `a` and `b` [s]: the piston's work over u_w, the area and the
+    /// Mean pressure on the piston \[Pa] between the samples at or after
+    /// times `a` and `b` \[s]: the piston's work over u_w, the area and the
     /// time (NaN without a piston on this axis or without two samples).
     pub fn piston_pressure(&self, a: f64, b: f64) -> f64 {
         let speed = self.boundaries.lower_wall_speed(self.axis);

@@ -85,7 +85,7 @@ pub struct ShockFit {
     pub temperature_ratio_stderr: f64,
     /// ν₁ [–].
     pub post_shock_volume_fraction: f64,
-    /// [first, last] sample time of the fit [s].
+    /// [first, last] sample time of the fit \[s].
     pub fit_window: [f64; 2],
     /// Samples used [–].
     pub samples: usize,
@@ -258,7 +258,7 @@ fn analyse(fine: &[Slab], nu0: f64, piston_speed: f64) -> Option<Front> {
     Some(front)
 }
 
-/// Fits the shock to `samples` of (time [s], profile) of a piston run into
+/// Fits the shock to `samples` of (time \[s], profile) of a piston run into
 /// a gas at rest of solid fraction `nu0` with piston speed `piston_speed`
 /// [m/s]. The profiles' bins are counted from the piston (as
 /// `observe::profile::slab_profile` gives them). None if fewer than 3
@@ -307,7 +307,7 @@ pub fn fit_shock(samples: &[(f64, Vec<Slab>)], nu0: f64, piston_speed: f64) -> O
 /// One bin of the profile seen from the shock front, averaged over samples.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct FrontBin {
-    /// Distance of the bin centre ahead of the front [m] (negative: behind,
+    /// Distance of the bin centre ahead of the front \[m] (negative: behind,
     /// towards the piston).
     pub offset: f64,
     /// ν/ν₀ [–].
@@ -377,7 +377,7 @@ pub fn front_frame_profile(
         .collect()
 }
 
-/// Front thickness [m]: the distance over which the front-frame density
+/// Front thickness \[m]: the distance over which the front-frame density
 /// (`profile` from [`front_frame_profile`]) rises from 10 % to 90 % of the
 /// jump from ν₀ to the plateau ν₁ (ρ₁/ρ₀ = `density_ratio`), each crossing
 /// linearly interpolated, searched outwards from the front. None without

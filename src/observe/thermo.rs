@@ -45,9 +45,9 @@ pub struct EquationOfState {
     pub temperature: f64,
     /// Standard error of ⟨T⟩ [m² s⁻²].
     pub temperature_stderr: f64,
-    /// ⟨K⟩ [J], lab frame.
+    /// ⟨K⟩ \[J], lab frame.
     pub kinetic: f64,
-    /// ⟨U⟩ [J].
+    /// ⟨U⟩ \[J].
     pub elastic: f64,
     /// Sample intervals per fine block [–].
     pub block_samples: u64,
@@ -57,7 +57,7 @@ pub struct EquationOfState {
     pub error_blocks: usize,
     /// Sample intervals [–].
     pub samples: u64,
-    /// Measured time ΣΔt [s].
+    /// Measured time ΣΔt \[s].
     pub time: f64,
 }
 

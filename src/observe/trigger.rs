@@ -12,16 +12,16 @@ pub enum Trigger {
     EveryStep,
     /// After every k-th step (k ≥ 1; steps counted from 0, so step k, 2k, …).
     EverySteps(u64),
-    /// At the first step at or after each multiple of this interval [s] (> 0).
+    /// At the first step at or after each multiple of this interval \[s] (> 0).
     EverySeconds {
-        /// Interval [s].
+        /// Interval \[s].
         interval: f64,
-        /// Next due time [s] (start at 0 to fire at the first step).
+        /// Next due time \[s] (start at 0 to fire at the first step).
         next: f64,
     },
-    /// At each of these times [s] (ascending), once.
+    /// At each of these times \[s] (ascending), once.
     AtTimes {
-        /// Due times [s], ascending.
+        /// Due times \[s], ascending.
         times: Vec<f64>,
         /// Index of the next due time.
         next: usize,
@@ -31,7 +31,7 @@ pub enum Trigger {
 }
 
 impl Trigger {
-    /// A time trigger firing first at the first step, then every `interval` [s].
+    /// A time trigger firing first at the first step, then every `interval` \[s].
     pub fn every_seconds(interval: f64) -> Self {
         Trigger::EverySeconds {
             interval,
@@ -39,7 +39,7 @@ impl Trigger {
         }
     }
 
-    /// A time trigger firing first at `start` [s], then every `interval` [s].
+    /// A time trigger firing first at `start` \[s], then every `interval` \[s].
     pub fn every_seconds_from(start: f64, interval: f64) -> Self {
         Trigger::EverySeconds {
             interval,
@@ -47,19 +47,19 @@ impl Trigger {
         }
     }
 
-    /// Every `k` mean free times `t_f` [s], from the first step on.
+    /// Every `k` mean free times `t_f` \[s], from the first step on.
     pub fn every_free_times(k: f64, mean_free_time: f64) -> Self {
         Self::every_seconds(k * mean_free_time)
     }
 
-    /// At the given times [s] (sorted here; NaN times are dropped).
+    /// At the given times \[s] (sorted here; NaN times are dropped).
     pub fn at_times(mut times: Vec<f64>) -> Self {
         times.retain(|t| !t.is_nan());
         times.sort_by(f64::total_cmp);
         Trigger::AtTimes { times, next: 0 }
     }
 
-    /// The next due time of a timed trigger at or after `now` [s] (None for
+    /// The next due time of a timed trigger at or after `now` \[s] (None for
     /// step triggers, `Never`, and used-up time lists).
     pub fn next_due(&self, now: f64) -> Option<f64> {
         match self {
@@ -69,7 +69,7 @@ impl Trigger {
         }
     }
 
-    /// Whether the trigger fires at `step` [–] and `time` [s]; advances its state.
+    /// Whether the trigger fires at `step` [–] and `time` \[s]; advances its state.
     pub fn fires(&mut self, step: u64, time: f64) -> bool {
         match self {
             Trigger::EveryStep => true,

@@ -15,7 +15,7 @@ pub struct PistonWall {
 /// Geometry of the simulation box [0, L_x) × [0, L_y) × [0, L_z).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Boundaries {
-    /// L_i [m].
+    /// L_i \[m].
     pub lengths: [f64; 3],
     /// Whether each axis is periodic (else it has walls at 0 and L_i).
     pub periodic: [bool; 3],
@@ -41,7 +41,7 @@ impl Boundaries {
         self.periodic.iter().any(|p| !p)
     }
 
-    /// Minimum image of a separation vector `d` [m] on the periodic axes.
+    /// Minimum image of a separation vector `d` \[m] on the periodic axes.
     #[inline]
     pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
         for axis in 0..3 {
@@ -62,7 +62,7 @@ impl Boundaries {
         d
     }
 
-    /// Wraps a position [m] into [0, L) on the periodic axes.
+    /// Wraps a position \[m] into [0, L) on the periodic axes.
     #[inline]
     pub fn wrap(&self, p: &mut Vec3) {
         for axis in 0..3 {
@@ -81,7 +81,7 @@ impl Boundaries {
         }
     }
 
-    /// Position [m] of the lower wall of a walled `axis` at `time` [s].
+    /// Position \[m] of the lower wall of a walled `axis` at `time` \[s].
     #[inline]
     pub fn lower_wall(&self, axis: usize, time: f64) -> f64 {
         match self.piston {
@@ -99,13 +99,13 @@ impl Boundaries {
         }
     }
 
-    /// Position [m] of the upper wall of a walled `axis`.
+    /// Position \[m] of the upper wall of a walled `axis`.
     #[inline]
     pub fn upper_wall(&self, axis: usize) -> f64 {
         self.lengths[axis]
     }
 
-    /// Volume [m³] between the walls at `time` [s] (shrinks with the piston).
+    /// Volume \[m³] between the walls at `time` \[s] (shrinks with the piston).
     pub fn volume(&self, time: f64) -> f64 {
         let mut v = 1.0;
         for axis in 0..3 {

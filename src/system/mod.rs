@@ -16,11 +16,11 @@ pub struct System {
     pub constants: MaterialConstants,
     /// The box.
     pub boundaries: Boundaries,
-    /// Centre positions [m], wrapped into the box on periodic axes.
+    /// Centre positions \[m], wrapped into the box on periodic axes.
     pub positions: Vec<Vec3>,
     /// Velocities [m/s].
     pub velocities: Vec<Vec3>,
-    /// Simulated time [s] of this state.
+    /// Simulated time \[s] of this state.
     pub time: f64,
 }
 
@@ -40,7 +40,7 @@ impl System {
         self.velocities.iter().sum::<Vec3>() * self.constants.mass
     }
 
-    /// Kinetic energy Σ ½ m |v|² [J].
+    /// Kinetic energy Σ ½ m |v|² \[J].
     pub fn kinetic_energy(&self) -> f64 {
         0.5 * self.constants.mass
             * self

@@ -77,19 +77,19 @@ pub fn ratios(volume_fraction: f64, t_star: f64) -> Ratios {
     }
 }
 
-/// t_c [s] at the paper's mean impact speed v_c (Eqs. 22–23) for granular
+/// t_c \[s] at the paper's mean impact speed v_c (Eqs. 22–23) for granular
 /// temperature `temperature` [m² s⁻²].
 pub fn contact_time(material: &MaterialConstants, temperature: f64) -> f64 {
     units::contact_time_at_mean_impact(&material.pair, temperature)
 }
 
-/// Exact Maxwell–Boltzmann flux average of the Hertz duration [s]
+/// Exact Maxwell–Boltzmann flux average of the Hertz duration \[s]
 /// (= [`flux_average_factor`] × [`contact_time`]).
 pub fn flux_averaged_contact_time(material: &MaterialConstants, temperature: f64) -> f64 {
     flux_average_factor() * contact_time(material, temperature)
 }
 
-/// Enskog mean free time t_f = R / (3√2 ν ⟨c⟩ g(ν)) [s] (Eq. 25) at solid
+/// Enskog mean free time t_f = R / (3√2 ν ⟨c⟩ g(ν)) \[s] (Eq. 25) at solid
 /// fraction ν [–] and temperature [m² s⁻²].
 pub fn free_time(material: &MaterialConstants, volume_fraction: f64, temperature: f64) -> f64 {
     units::mean_free_time(material.radius, volume_fraction, temperature)

@@ -153,7 +153,7 @@ fn py_roots(eta: f64) -> [Complex<f64>; 3] {
 ///
 /// x g(x) = Σᵢ sᵢ [(1 + η/2) sᵢ + 1 + 2η] e^{sᵢ (x − 1)} / S'(sᵢ),
 ///
-/// summed over the three roots of S (see [`py_roots`]). Returns 0 for x < 1
+/// summed over the three roots of S (see `py_roots`). Returns 0 for x < 1
 /// (inside the core). For x > 2 the formula is no longer g (the second shell
 /// adds terms) and `None` is returned.
 pub fn rdf_exact_py(x: f64, packing_fraction: f64) -> Option<f64> {

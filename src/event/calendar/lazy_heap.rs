@@ -23,10 +23,10 @@ use crate::event::record::{Event, ParticleId, Stamp};
 /// so the pop order is exactly the total order of [`Event`].
 ///
 /// Time buckets in front of the heap: once the pop rate is known (after
-/// [`RATE_POPS`] pops per particle), only the near future is kept in the
-/// heap. Time is cut into buckets of [`TARGET_PER_BUCKET`] expected pops
+/// `RATE_POPS` pops per particle), only the near future is kept in the
+/// heap. Time is cut into buckets of `TARGET_PER_BUCKET` expected pops
 /// each; an event whose bucket is already open goes into the heap, one in
-/// the next [`RING`] buckets is appended to that bucket's list (O(1)), one
+/// the next `RING` buckets is appended to that bucket's list (O(1)), one
 /// farther out to an overflow list, which is sorted into the ring once per
 /// `RING` buckets. When the heap holds nothing current, the next bucket is
 /// opened and its current events move into the heap. The bucket index

@@ -8,7 +8,7 @@ use crate::event::record::{Event, ParticleId, Stamp};
 
 /// Each particle keeps its own predictions in a small list sorted latest
 /// first (its earliest at the end); an index-addressed binary heap of the
-/// particles' earliest entries ([`ParticleHeap`]) orders the particles.
+/// particles' earliest entries (`ParticleHeap`) orders the particles.
 /// System events (no owner) sit in a small separate heap.
 ///
 /// An event is stored once, in its owner's list. [`Calendar::invalidate`]

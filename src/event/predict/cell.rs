@@ -7,7 +7,7 @@ use crate::Vec3;
 /// The first face through which a particle leaves its cell.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CellExit {
-    /// Delay from the reference time [s], ≥ 0.
+    /// Delay from the reference time \[s], ≥ 0.
     pub time: f64,
     /// Axis (0, 1, 2) normal to the face.
     pub axis: u8,
@@ -16,8 +16,8 @@ pub struct CellExit {
     pub side: Side,
 }
 
-/// The earliest exit of a particle at `position` [m] moving at `velocity`
-/// [m/s] from the cell [`lower`, `upper`) [m] (per axis), or `None` if it
+/// The earliest exit of a particle at `position` \[m] moving at `velocity`
+/// [m/s] from the cell [`lower`, `upper`) \[m] (per axis), or `None` if it
 /// never leaves (zero velocity) or on bad input (non-finite values, or
 /// `lower >= upper` on some axis).
 ///

@@ -2,11 +2,11 @@
 
 use crate::Vec3;
 
-/// The minimum image of `separation` [m] (a difference of two positions):
+/// The minimum image of `separation` \[m] (a difference of two positions):
 /// on each periodic axis `k` the component `d` becomes `d − L_k round(d / L_k)`,
 /// so that `|d| <= L_k / 2`; other axes are left unchanged.
 ///
-/// `box_lengths` [m] are the box edge lengths and `periodic` says which axes
+/// `box_lengths` \[m] are the box edge lengths and `periodic` says which axes
 /// wrap. An axis whose length is not finite and positive is left unchanged
 /// (no panic on bad data).
 ///

@@ -2,7 +2,7 @@
 //!
 //! Every query takes the state of the bodies at one common reference time
 //! (the caller brings particles with different local times to a common time
-//! first) and returns the delay `t` [s] from that reference time to the
+//! first) and returns the delay `t` \[s] from that reference time to the
 //! event, or `None` when there is no event. None of them allocates or
 //! panics; non-finite input gives `None`.
 //!

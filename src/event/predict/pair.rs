@@ -1,7 +1,7 @@
 //! Pair queries: touch time and separation time of two spheres moving on
 //! straight lines.
 //!
-//! With the relative position r = r₂ − r₁ [m] and relative velocity
+//! With the relative position r = r₂ − r₁ \[m] and relative velocity
 //! v = v₂ − v₁ [m/s] at a common reference time (minimum-imaged by the
 //! caller, see [`super::minimum_image`]), the squared distance after a delay
 //! t is the quadratic
@@ -22,10 +22,10 @@
 
 use crate::Vec3;
 
-/// Delay t ≥ 0 [s] until two spheres first reach the centre distance
-/// `touch_distance` σ [m] while approaching, or `None` if they never do.
+/// Delay t ≥ 0 \[s] until two spheres first reach the centre distance
+/// `touch_distance` σ \[m] while approaching, or `None` if they never do.
 ///
-/// `relative_position` r [m] and `relative_velocity` v [m/s] are particle 2
+/// `relative_position` r \[m] and `relative_velocity` v [m/s] are particle 2
 /// relative to particle 1 at the reference time. The earlier root
 /// t₋ = c / (−b + √(b² − a c)) (free of cancellation since b < 0).
 ///
@@ -53,7 +53,7 @@ pub fn pair_touch_time(
     )
 }
 
-/// [`pair_touch_time`] with the squared touch distance σ² [m²] given and
+/// [`pair_touch_time`] with the squared touch distance σ² \[m²] given and
 /// not checked (the caller's constant), for the engine's hot loop; the
 /// same result bit for bit.
 #[inline(always)]
@@ -81,8 +81,8 @@ pub fn touch_time_squared(
     touch.then_some(time)
 }
 
-/// Delay t ≥ 0 [s] after which two spheres on straight lines stay at
-/// centre distance ≥ `touch_distance` σ [m] for good: the later root
+/// Delay t ≥ 0 \[s] after which two spheres on straight lines stay at
+/// centre distance ≥ `touch_distance` σ \[m] for good: the later root
 /// t₊ of |r + v t| = σ (the moment they come apart while receding), clamped
 /// at 0. `None` only if they never separate (no relative motion while
 /// overlapping) or on non-finite input.

@@ -10,9 +10,9 @@
 
 use super::Side;
 
-/// Delay t ≥ 0 [s] until a particle at coordinate `position` x [m] moving at
+/// Delay t ≥ 0 \[s] until a particle at coordinate `position` x \[m] moving at
 /// `velocity` v [m/s] along the wall normal reaches the distance
-/// `touch_distance` d [m] from a fixed plane at `wall_position` w [m], being
+/// `touch_distance` d \[m] from a fixed plane at `wall_position` w \[m], being
 /// on `side` of it; `None` if it never does.
 ///
 /// Round-off rules (module [`super`] docs, after Bannerman et al. 2014):
@@ -48,10 +48,10 @@ pub fn wall_touch_time(
     time.is_finite().then_some(time)
 }
 
-/// Delay t ≥ 0 [s] until a particle touches a piston, a plane moving at the
+/// Delay t ≥ 0 \[s] until a particle touches a piston, a plane moving at the
 /// constant `piston_velocity` u_w [m/s] along its normal, whose position at
-/// the reference time is `piston_position` w₀ [m]; the particle (at
-/// `position` x [m] with `velocity` v [m/s] along the normal, at that same
+/// the reference time is `piston_position` w₀ \[m]; the particle (at
+/// `position` x \[m] with `velocity` v [m/s] along the normal, at that same
 /// reference time) is on `side` of it. The caller evaluates w₀ at the
 /// particle's local time (w₀ = w(τ_i)), so that both are at one time.
 ///
