@@ -14,10 +14,12 @@
 //!
 //! The pair is taken this way only when nothing can reach it during the
 //! window. One scan per member over its neighbour block checks every
-//! neighbour line against the member's pre-contact line over the first half
-//! of the window and against its post-contact line over the second, each
-//! within 2R + `half` (the half-window bound, + the neighbour's own margin
-//! if it is in a window too), and no wall within R + margin; the same scan
+//! neighbour line against the line through the member's touch position at
+//! the pair's centre-of-mass velocity, which its true path stays within
+//! `spread` = min(|v₁₂| τ, δ_m + 2R Φ)/2 of for the whole window, within 2R +
+//! `spread` (+ the neighbour's own margin if it is in a window too, and then
+//! also against the post-contact line until that window ends), and no wall
+//! within R + margin; the same scan
 //! predicts the member's touches after the contact (from t₁ on), so an exact
 //! contact costs about one hard-sphere collision plus the quadrature. A free
 //! neighbour found that close is a candidate, checked against the member's
@@ -89,11 +91,13 @@ impl Window {
     }
 }
 
-/// A member's lines for the certificate scan: pre-contact (position at
-/// now, velocity), post-contact (stored line at now, velocity), and the
-/// partner's post-contact line for the scan that predicts their touch.
+/// A member's lines for the certificate scan: its position at the touch
+/// (now) with the pair's centre-of-mass velocity (the line its true path
+/// stays near during the contact), post-contact (stored line at now,
+/// velocity), and the partner's post-contact line for the scan that
+/// predicts their touch.
 struct Lines {
-    pre: (Vec3, Vec3),
+    centre: (Vec3, Vec3),
     post: (Vec3, Vec3),
     partner: Option<(Vec3, Vec3)>,
 }
@@ -163,11 +167,12 @@ impl<C: Calendar> EventEngine<C> {
         let travel = v.norm() * tau;
         let arc = orbit.peak_overlap + self.sigma * orbit.angle.abs();
         let margin = 1.05 * 0.5 * (travel.min(arc) + travel) + 1e-9 * self.sigma;
-        // Each half of the contact on its own: the first half stays within
-        // `half` of the pre-contact line, the second within `half` of the
-        // post-contact one (the swept angle is Φ/2 in each half).
-        let half_arc = orbit.peak_overlap + 0.5 * self.sigma * orbit.angle.abs();
-        let half = 1.05 * 0.25 * (travel.min(2.0 * half_arc) + travel) + 1e-9 * self.sigma;
+        // For the certificate: member a's true path R(t) − r(t)/2 differs
+        // from the line through its touch position at the centre-of-mass
+        // velocity, R(t) − r₀/2, by |r(t) − r₀|/2 ≤ min(|v| τ, δ_m + σ Φ)/2
+        // over the whole window (as tight as the stored line's bound at
+        // either end of the window, tighter in between).
+        let spread = 1.05 * 0.5 * travel.min(arc) + 1e-9 * self.sigma;
         // (NaN-proof: a NaN margin or duration is not usable.)
         let usable = margin < self.drift_margin && tau > 0.0;
         if !usable {
@@ -193,12 +198,12 @@ impl<C: Calendar> EventEngine<C> {
         let mut candidates = std::mem::take(&mut self.scratch.candidates);
         candidates.clear();
         let scans = [
-            (i, j, (pi, vi), line_i, wi, Some((line_j, wj))),
-            (j, i, (pj, vj), line_j, wj, None),
+            (i, j, pi, line_i, wi, Some((line_j, wj))),
+            (j, i, pj, line_j, wj, None),
         ];
-        for (m, other, pre, line, vel, partner) in scans {
+        for (m, other, touch, line, vel, partner) in scans {
             let lines = Lines {
-                pre,
+                centre: (touch, centre),
                 post: (line, vel),
                 partner,
             };
@@ -207,7 +212,7 @@ impl<C: Calendar> EventEngine<C> {
                     m,
                     other,
                     &lines,
-                    (margin, half),
+                    (margin, spread),
                     end,
                     &mut touches,
                     &mut candidates
@@ -312,7 +317,7 @@ impl<C: Calendar> EventEngine<C> {
         m: u32,
         other: u32,
         lines: &Lines,
-        (margin, half): (f64, f64),
+        (margin, spread): (f64, f64),
         end: f64,
         touches: &mut Vec<(f64, u32)>,
         candidates: &mut Vec<(u32, u32)>,
@@ -320,7 +325,10 @@ impl<C: Calendar> EventEngine<C> {
         let now = self.now;
         let (line, vel) = (&lines.post.0, &lines.post.1);
         let partner = lines.partner;
-        let (pre_pos, pre_vel) = lines.pre;
+        // The centre line's separation from a neighbour is the post line's
+        // plus this (one minimum image serves both).
+        let (touch, centre) = lines.centre;
+        let to_centre = line - touch;
         let mut wrapped = *line;
         self.boundaries.wrap(&mut wrapped);
         let cell = self.grid.index(self.grid.coords_of(&wrapped));
@@ -389,13 +397,15 @@ impl<C: Calendar> EventEngine<C> {
                     }
                     self.touch_delay(&(d + v * window), &v)
                 } else {
-                    // The first half against the pre-contact line, the second
-                    // against the post-contact one, each with the half margin.
-                    let reach = self.sigma + half + extra;
-                    let dp = image(rk - pre_pos);
-                    let first =
-                        comes_within(&dp, &(other_state.vel - pre_vel), reach, 0.0, 0.5 * window);
-                    if first || comes_within(&d, &v, reach, 0.5 * window, until) {
+                    // The window against the centre line with the spread; past
+                    // it (a neighbour's own window ending later) against the
+                    // post-contact line, true by then.
+                    let reach = self.sigma + spread + extra;
+                    let dc = d + to_centre;
+                    let vc = other_state.vel - centre;
+                    if comes_within(&dc, &vc, reach, 0.0, window)
+                        || (until > window && comes_within(&d, &v, reach, window, until))
+                    {
                         // A free neighbour that close is checked against the
                         // true path of the member later (`path_clear`).
                         if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
@@ -420,7 +430,7 @@ impl<C: Calendar> EventEngine<C> {
                 // Every post-contact touch is predicted from the end of the
                 // contact on, where the stored line is the true one (the
                 // certificate keeps the true path apart before; the stored line
-                // itself is only certified for the second half).
+                // itself is not certified inside the window).
                 if delay.is_finite() {
                     touches.push((end + delay, k));
                 }
