@@ -338,6 +338,12 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         let mut engine: EventEngine =
             EventEngine::with_scheme(system.clone(), model, scheme(nu)).expect("engine");
         engine.set_exact_pairs(exact).expect("hybrid engine");
+        if model != ContactModel::Hard {
+            eprintln!(
+                "# {key}: drift margin {:.4} x 2R",
+                engine.drift_margin() / (2.0 * system.constants.radius)
+            );
+        }
         engine.run_until(engine.time() + warm * t_f).expect("warm");
         drop(engine.take_records());
         let s0 = engine.statistics().clone();

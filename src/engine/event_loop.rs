@@ -64,6 +64,55 @@ const REBASE_EVENTS_PER_PARTICLE: u64 = 64;
 /// round-off loop instead of spinning [–].
 const MAX_EVENTS_AT_ONE_INSTANT: u64 = 100_000;
 
+/// Travels of a typical contact that the hybrid's drift margin spans [–]
+/// (see [`hybrid_drift_margin`]).
+const DRIFT_TRAVELS: f64 = 4.0;
+
+/// Least and greatest hybrid drift margin, in units of 2R [–].
+const DRIFT_RANGE: (f64, f64) = (0.01, 0.1);
+
+/// The hybrid's drift margin \[m] for a start state (before the cells'
+/// rounding, which can only widen it): `DRIFT_TRAVELS` times the distance
+/// u t_c(u) a pair covers during a contact at the typical relative speed
+/// u, between `DRIFT_RANGE` × 2R. u is the rms relative speed of two
+/// particles, √2 times the rms peculiar speed, or twice the piston speed
+/// if that is more (the gas behind a shock moves at the piston's speed).
+///
+/// The margin bounds a cluster member's drift in one sub-step (a few
+/// hundredths of u t_c at `substeps` ≥ 20) and an exact window's spread
+/// (≈ |v₁₂| τ, `engine::exact`): a contact that needs more is still right,
+/// only dearer (resolved instead of exact, or more sub-steps). The cells
+/// are 2R + 2 × margin wide, so a cold gas gets cells nearly as narrow as
+/// hard mode's and each prediction fewer candidates (a fixed 0.1 × 2R,
+/// the rule before, made a 27-cell block hold 1.7× hard mode's).
+pub(crate) fn hybrid_drift_margin(system: &System, sigma: f64) -> f64 {
+    let (lo, hi) = (DRIFT_RANGE.0 * sigma, DRIFT_RANGE.1 * sigma);
+    let n = system.velocities.len();
+    if n == 0 {
+        return lo;
+    }
+    let mean = system.velocities.iter().sum::<Vec3>() / n as f64;
+    let square = system
+        .velocities
+        .iter()
+        .map(|v| (v - mean).norm_squared())
+        .sum::<f64>()
+        / n as f64;
+    let piston = system.boundaries.piston.map_or(0.0, |p| 2.0 * p.speed);
+    let speed = (2.0 * square).sqrt().max(piston);
+    if speed.is_nan() || speed <= 0.0 {
+        return lo;
+    }
+    let c = &system.constants;
+    let duration = c.pair.duration(speed).max(c.wall.duration(speed));
+    let margin = DRIFT_TRAVELS * speed * duration;
+    if margin.is_finite() {
+        margin.clamp(lo, hi)
+    } else {
+        hi
+    }
+}
+
 /// Delay [s] until two lines first come within `reach` [m] of each other:
 /// zero if they already are (approaching or not), else the touch time.
 /// Margin checks use it: a line inside the reach while receding can still
@@ -424,7 +473,7 @@ impl<C: Calendar> EventEngine<C> {
         let sigma = 2.0 * system.constants.radius;
         let drift_margin = match model {
             ContactModel::Hard => 0.0,
-            ContactModel::Hybrid { .. } => 0.1 * sigma,
+            ContactModel::Hybrid { .. } => hybrid_drift_margin(&system, sigma),
         };
         let skin = scheme.shell_skin.unwrap_or(0.0) * sigma;
         let mut grid = Grid::new(&system.boundaries, n, sigma + 2.0 * drift_margin);
@@ -594,6 +643,13 @@ impl<C: Calendar> EventEngine<C> {
     /// Absolute simulated time of the last processed event \[s].
     pub fn time(&self) -> f64 {
         self.origin + self.now
+    }
+
+    /// Largest distance a cluster member may drift in one sub-step \[m]
+    /// (0 in hard mode; in hybrid mode set from the start state, see
+    /// `notes/hybrid.md`, session 9).
+    pub fn drift_margin(&self) -> f64 {
+        self.drift_margin
     }
 
     /// Counters and timers so far.
@@ -1996,6 +2052,58 @@ mod tests {
     use crate::derived::Derived;
     use crate::event::ParticleMinima;
     use crate::scene::Scene;
+
+    /// The hybrid's drift margin: four contact travels at the rms relative
+    /// speed, clamped to [0.01, 0.1] × 2R, the piston speed counted twice.
+    #[test]
+    fn drift_margin_follows_the_contact_travel() {
+        let text = "version = 1\n[box]\nn_particles = 500\nvolume_fraction = 0.2\n[initial]\ntemperature_star = 1e-6\nseed = 3";
+        let scene = Scene::from_toml_str(text, "margin.toml", &[]).unwrap();
+        let d = Derived::new(&scene);
+        let mut system = crate::init::initial_state(&scene, &d, "margin.toml").unwrap();
+        let sigma = 2.0 * system.constants.radius;
+        // Two particles moving apart at ±u/2 along x: peculiar speeds u/2,
+        // rms relative speed u/√2 · √2 = u.
+        let u = 3.0;
+        system.velocities = vec![Vec3::zeros(); system.len()];
+        system.velocities[0] = Vec3::new(0.5 * u, 0.0, 0.0);
+        system.velocities[1] = Vec3::new(-0.5 * u, 0.0, 0.0);
+        let n = system.len() as f64;
+        let rms_relative = (2.0 * 2.0 * (0.5 * u) * (0.5 * u) / n).sqrt();
+        let c = system.constants;
+        let duration = c
+            .pair
+            .duration(rms_relative)
+            .max(c.wall.duration(rms_relative));
+        let expected = 4.0 * rms_relative * duration;
+        assert!(
+            expected > 0.01 * sigma && expected < 0.1 * sigma,
+            "{expected:e}"
+        );
+        let margin = hybrid_drift_margin(&system, sigma);
+        assert!(
+            (margin / expected - 1.0).abs() < 1e-12,
+            "{margin:e} {expected:e}"
+        );
+        // At rest: the floor; a fast piston: as if the gas moved at 2 u_w.
+        let mut still = system.clone();
+        still.velocities = vec![Vec3::zeros(); still.len()];
+        assert_eq!(hybrid_drift_margin(&still, sigma), 0.01 * sigma);
+        still.boundaries.piston = Some(crate::system::PistonWall {
+            axis: 0,
+            speed: 0.5 * rms_relative,
+        });
+        assert!((hybrid_drift_margin(&still, sigma) / expected - 1.0).abs() < 1e-12);
+        // Very hot: the cap; the engine's margin is at least the rule's.
+        let mut hot = system.clone();
+        for v in &mut hot.velocities {
+            *v *= 1e3;
+        }
+        assert_eq!(hybrid_drift_margin(&hot, sigma), 0.1 * sigma);
+        let engine: EventEngine =
+            EventEngine::new(system, ContactModel::Hybrid { substeps: 50 }).unwrap();
+        assert!(engine.drift_margin() >= margin);
+    }
 
     /// Bits of every position and velocity after a seeded run, and the
     /// number of pair touches.
