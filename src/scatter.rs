@@ -45,6 +45,10 @@ struct Node {
     cos_weight: f64,
 }
 
+/// Nodes summed side by side in [`Scatterer::integrals`] (independent
+/// partial sums, so the compiler can use vector square roots) [–].
+const LANES: usize = 4;
+
 /// Solver of isolated pair contacts for one contact law and touch distance.
 #[derive(Debug, Clone)]
 pub struct Scatterer {
@@ -105,7 +109,7 @@ impl Scatterer {
     pub fn with_nodes(law: ContactLaw, sigma: f64, n: usize) -> Self {
         let rule = GaussLegendre::new(n);
         let quarter = 0.25 * std::f64::consts::PI;
-        let nodes = rule
+        let mut nodes = rule
             .nodes
             .iter()
             .zip(&rule.weights)
@@ -117,7 +121,14 @@ impl Scatterer {
                     cos_weight: theta.cos() * w * quarter,
                 }
             })
-            .collect();
+            .collect::<Vec<_>>();
+        // Padded to whole groups of lanes with nodes of zero weight.
+        while nodes.len() % LANES != 0 {
+            nodes.push(Node {
+                sin2: 0.0,
+                cos_weight: 0.0,
+            });
+        }
         Self {
             law,
             sigma,
@@ -169,19 +180,22 @@ impl Scatterer {
         let a = h * h * peak / (rm * rm);
         let b = c * peak * peak * peak.sqrt();
         let scale = 2.0 * peak * wx.sqrt();
-        let (mut time, mut angle, mut virial) = (0.0, 0.0, 0.0);
-        for node in &self.nodes {
-            let w = wx * node.sin2;
-            let q = (1.0 - w).sqrt();
-            let depth = peak * q * q;
-            let r = s - depth;
-            let p = 1.0 + q * (1.0 + q * (1.0 + q * (1.0 + q)));
-            let g = a * (r + rm) / (r * r) + b * p / (1.0 + q);
-            let dt = node.cos_weight / g.sqrt();
-            time += dt;
-            angle += dt * h / (r * r);
-            virial += dt * r * k * depth * depth.sqrt();
+        let mut sums = [[0.0f64; LANES]; 3];
+        for group in self.nodes.chunks_exact(LANES) {
+            for (l, node) in group.iter().enumerate() {
+                let w = wx * node.sin2;
+                let q = (1.0 - w).sqrt();
+                let depth = peak * q * q;
+                let r = s - depth;
+                let p = 1.0 + q * (1.0 + q * (1.0 + q * (1.0 + q)));
+                let g = a * (r + rm) / (r * r) + b * p / (1.0 + q);
+                let dt = node.cos_weight / g.sqrt();
+                sums[0][l] += dt;
+                sums[1][l] += dt * h / (r * r);
+                sums[2][l] += dt * r * k * depth * depth.sqrt();
+            }
         }
+        let [time, angle, virial] = sums.map(|x| x.iter().sum::<f64>());
         (time * scale, angle * scale, virial * scale)
     }
 
