@@ -161,6 +161,13 @@ fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
         exact_contacts: b.exact_contacts - a.exact_contacts,
         exact_demoted: b.exact_demoted - a.exact_demoted,
         exact_near_certified: b.exact_near_certified - a.exact_near_certified,
+        exact_beside_cluster: b.exact_beside_cluster - a.exact_beside_cluster,
+        exact_refused_cluster: b.exact_refused_cluster - a.exact_refused_cluster,
+        exact_refused_margin: b.exact_refused_margin - a.exact_refused_margin,
+        exact_refused_crowded: b.exact_refused_crowded - a.exact_refused_crowded,
+        exact_refused_window: b.exact_refused_window - a.exact_refused_window,
+        exact_refused_wall: b.exact_refused_wall - a.exact_refused_wall,
+        exact_refused_path: b.exact_refused_path - a.exact_refused_path,
         loop_seconds: b.loop_seconds - a.loop_seconds,
     }
 }
@@ -368,6 +375,20 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         };
         if model == ContactModel::Hard {
             hard_cost = cpu;
+        }
+        if exact {
+            let per = |x: u64| x as f64 / d.pair_touches as f64 * 100.0;
+            eprintln!(
+                "# {key}: per 100 touches not exact: cluster {:.2}, margin {:.2}, crowded {:.2}, window {:.2}, wall {:.2}, path {:.2}; demoted {:.2}; exact beside a cluster {:.2}",
+                per(d.exact_refused_cluster),
+                per(d.exact_refused_margin),
+                per(d.exact_refused_crowded),
+                per(d.exact_refused_window),
+                per(d.exact_refused_wall),
+                per(d.exact_refused_path),
+                per(d.exact_demoted),
+                per(d.exact_beside_cluster),
+            );
         }
         println!(
             "| {n} | {nu} | {t_star:e} | {name} | {:.1} | {:.1} | {:.3} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.2} | {:.2} |",

@@ -416,3 +416,71 @@ fn a_window_demoted_from_inside_a_cluster_step_gets_its_own_slot() {
         assert!((after.x - before.x).abs() < 1e-12 && (after.y - before.y).abs() < 1e-12);
     }
 }
+
+/// Hertz energy of every overlapping pair in `s` [J] (minimum image).
+fn geometric_elastic_energy(s: &System) -> f64 {
+    let sigma = 2.0 * s.constants.radius;
+    let mut total = 0.0;
+    for i in 0..s.len() {
+        for j in i + 1..s.len() {
+            let d = s
+                .boundaries
+                .minimum_image(s.positions[j] - s.positions[i])
+                .norm();
+            total += s.constants.pair.energy(sigma - d);
+        }
+    }
+    total
+}
+
+/// Session 9: an exact window may open beside a cluster (its members'
+/// lines checked until their next step, or their quiet window's end; later
+/// their own predictions check the window). At ν = 0.3, T* = 1e-6 a fifth
+/// of the exact contacts open so. Every overlap in the box must belong to
+/// an open contact (the engine's elastic energy is the geometric one: a
+/// missed touch would let two free spheres pass through each other),
+/// momentum holds to round-off, and the energy error shrinks with n_sub.
+#[test]
+fn exact_windows_beside_clusters_keep_the_gas_consistent() {
+    let text = "version = 1\n[box]\nn_particles = 500\nvolume_fraction = 0.3\n[initial]\ntemperature_star = 1e-6\nseed = 11";
+    let scene = Scene::from_toml_str(text, "beside.toml", &[]).unwrap();
+    let d = Derived::new(&scene);
+    let start = softgran::init::initial_state(&scene, &d, "beside.toml").unwrap();
+    let mass = start.constants.mass;
+    let energy = |e: &EventEngine| e.snapshot().kinetic_energy() + e.elastic_energy();
+    let mut drifts = Vec::new();
+    for substeps in [50, 400] {
+        let mut e = engine(start.clone(), substeps, true);
+        let (p0, e0) = (e.snapshot().momentum(), energy(&e));
+        for k in 1..=40 {
+            e.run_until(0.1 * k as f64 * d.mean_free_time).unwrap();
+            let s = e.snapshot();
+            let scale = mass * (3.0 * d.temperature).sqrt() * 500.0;
+            assert!((s.momentum() - p0).norm() < 1e-12 * scale, "momentum");
+            let (engine_side, geometric) = (e.elastic_energy(), geometric_elastic_energy(&s));
+            assert!(
+                (geometric - engine_side).abs() <= 1e-9 * geometric.max(engine_side) + 1e-30,
+                "n_sub {substeps}, piece {k}: overlaps hold {geometric:e} J, open contacts {engine_side:e} J"
+            );
+        }
+        let stats = e.statistics().clone();
+        eprintln!(
+            "n_sub {substeps}: {} touches, {} exact, {} beside a cluster, {} quiet clusters",
+            stats.pair_touches,
+            stats.exact_contacts,
+            stats.exact_beside_cluster,
+            stats.quiet_clusters
+        );
+        assert!(
+            stats.exact_beside_cluster as f64 > 0.05 * stats.exact_contacts as f64,
+            "the path under test must be taken: {stats:?}"
+        );
+        drifts.push((energy(&e) - e0).abs() / e0);
+    }
+    assert!(
+        drifts[1] < 0.2 * drifts[0] + 1e-12,
+        "energy error {:e} at n_sub 50, {:e} at 400",
+        drifts[0],
+        drifts[1]
+    );
+}

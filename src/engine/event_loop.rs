@@ -178,6 +178,24 @@ pub struct EventStatistics {
     /// Exact contacts taken after a neighbour within the margins was
     /// checked against the members' true paths (`engine::exact`).
     pub exact_near_certified: u64,
+    /// Of `exact_contacts`, those certified with a cluster member in a
+    /// member's neighbour block (its line checked until its next step, or
+    /// its quiet window's end).
+    pub exact_beside_cluster: u64,
+    /// Touches of free pairs not taken exactly (`engine.binary = "exact"`),
+    /// by reason: a member or a block neighbour in a cluster.
+    pub exact_refused_cluster: u64,
+    /// ... the window's margin not below the drift margin (a slow or
+    /// grazing contact of a hot gas).
+    pub exact_refused_margin: u64,
+    /// ... more near neighbours than the path check takes.
+    pub exact_refused_crowded: u64,
+    /// ... a near neighbour inside an exact window of its own.
+    pub exact_refused_window: u64,
+    /// ... a wall or the piston within reach.
+    pub exact_refused_wall: u64,
+    /// ... a near neighbour the true path could reach (`path_clear`).
+    pub exact_refused_path: u64,
     /// Largest cluster seen \[particles].
     pub largest_cluster: u64,
     /// Popped events whose re-check failed (receding pair, dissolved cluster).

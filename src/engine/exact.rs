@@ -19,14 +19,20 @@
 //! `spread` = min(|v₁₂| τ, δ_m + 2R Φ)/2 of for the whole window, within 2R +
 //! `spread` (+ the neighbour's own margin if it is in a window too, and then
 //! also against the post-contact line until that window ends), and no wall
-//! within R + margin; the same scan
-//! predicts the member's touches after the contact (from t₁ on), so an exact
-//! contact costs about one hard-sphere collision plus the quadrature. A free
-//! neighbour found that close is a candidate, checked against the member's
-//! true path sampled along the orbit (`EventEngine::path_clear`). A
-//! neighbour in a cluster, more than `MAX_CANDIDATES` candidates, a
+//! within R + margin; the same scan predicts the member's touches after the
+//! contact (from t₁ on), so an exact contact costs about one hard-sphere
+//! collision plus the quadrature. A free neighbour found that close is a
+//! candidate, checked against the member's true path sampled along the
+//! orbit (`EventEngine::path_clear`). A cluster member in the block is
+//! checked the same way on its current line, but only until that line ends
+//! (its next step; with its quiet margin until its quiet window ends, if its
+//! cluster is quiet): from then on its own predictions see the window
+//! (`check_windows`, or the quiet scan), and its touches with the members
+//! are stored only up to its line's end. A near cluster member, a cluster
+//! integrated ahead (a quiet plan), more than `MAX_CANDIDATES` candidates, a
 //! failed path check or a wall sends the pair to the resolved path instead
-//! (nothing has been changed by then).
+//! (nothing has been changed by then); `EventStatistics::exact_refused_*`
+//! count the reasons.
 //!
 //! Whoever changes its line during a window re-predicts against the
 //! members with the margin (`EventEngine::predict_pair`, the quiet scan):
@@ -143,7 +149,12 @@ struct PairAtTouch<'a> {
 /// Outcome of the certificate scan of one member.
 enum Scan {
     Clear,
-    Blocked,
+    /// A neighbour in a cluster.
+    Cluster,
+    /// More near neighbours than `MAX_CANDIDATES`.
+    Crowded,
+    /// A near neighbour in an exact window.
+    Window,
 }
 
 impl<C: Calendar> EventEngine<C> {
@@ -155,6 +166,7 @@ impl<C: Calendar> EventEngine<C> {
             return Ok(false);
         };
         if self.member_of[i as usize] != NONE || self.member_of[j as usize] != NONE {
+            self.stats.exact_refused_cluster += 1;
             return Ok(false);
         }
         let Some((orbit, d1, v1)) = scatterer.collide(d, v) else {
@@ -176,6 +188,7 @@ impl<C: Calendar> EventEngine<C> {
         // (NaN-proof: a NaN margin or duration is not usable.)
         let usable = margin < self.drift_margin && tau > 0.0;
         if !usable {
+            self.stats.exact_refused_margin += 1;
             return Ok(false);
         }
         let now = self.now;
@@ -195,6 +208,7 @@ impl<C: Calendar> EventEngine<C> {
         touches.clear();
         let mut split = touches.len();
         let mut clear = true;
+        let mut beside = false;
         let mut candidates = std::mem::take(&mut self.scratch.candidates);
         candidates.clear();
         let scans = [
@@ -207,19 +221,25 @@ impl<C: Calendar> EventEngine<C> {
                 post: (line, vel),
                 partner,
             };
-            if matches!(
-                self.window_scan(
-                    m,
-                    other,
-                    &lines,
-                    (margin, spread),
-                    end,
-                    &mut touches,
-                    &mut candidates
-                ),
-                Scan::Blocked
-            ) || !self.walls_clear(&line, &vel, margin, end)
-            {
+            let scan = self.window_scan(
+                m,
+                other,
+                &lines,
+                (margin, spread),
+                end,
+                &mut touches,
+                &mut candidates,
+                &mut beside,
+            );
+            let refused = match scan {
+                Scan::Clear if self.walls_clear(&line, &vel, margin, end) => None,
+                Scan::Clear => Some(&mut self.stats.exact_refused_wall),
+                Scan::Cluster => Some(&mut self.stats.exact_refused_cluster),
+                Scan::Crowded => Some(&mut self.stats.exact_refused_crowded),
+                Scan::Window => Some(&mut self.stats.exact_refused_window),
+            };
+            if let Some(count) = refused {
+                *count += 1;
                 clear = false;
                 break;
             }
@@ -240,6 +260,8 @@ impl<C: Calendar> EventEngine<C> {
                 .all(|&(m, k)| self.path_clear(&pair, m, k));
             if clear {
                 self.stats.exact_near_certified += 1;
+            } else {
+                self.stats.exact_refused_path += 1;
             }
         }
         self.scratch.candidates = candidates;
@@ -273,6 +295,7 @@ impl<C: Calendar> EventEngine<C> {
         self.window_of[i as usize] = slot;
         self.window_of[j as usize] = slot;
         self.stats.exact_contacts += 1;
+        self.stats.exact_beside_cluster += u64::from(beside);
         let mut result = Ok(());
         for (k, &(t, other)) in touches.iter().enumerate() {
             let owner = if k < split { i } else { j };
@@ -321,6 +344,7 @@ impl<C: Calendar> EventEngine<C> {
         end: f64,
         touches: &mut Vec<(f64, u32)>,
         candidates: &mut Vec<(u32, u32)>,
+        beside: &mut bool,
     ) -> Scan {
         let now = self.now;
         let (line, vel) = (&lines.post.0, &lines.post.1);
@@ -332,14 +356,14 @@ impl<C: Calendar> EventEngine<C> {
         let mut wrapped = *line;
         self.boundaries.wrap(&mut wrapped);
         let cell = self.grid.index(self.grid.coords_of(&wrapped));
-        let mut blocked = false;
+        let mut blocked = Scan::Clear;
         let window = end - now;
         let direct = self.direct_blocks;
         self.grid.for_each_in_block_split(
             cell,
             |h| prefetch(&self.particles[h as usize]),
             |k, interior| {
-                if blocked || k == m {
+                if !matches!(blocked, Scan::Clear) || k == m {
                     return;
                 }
                 if k == other {
@@ -355,15 +379,28 @@ impl<C: Calendar> EventEngine<C> {
                     }
                     return;
                 }
-                if self.member_of[k as usize] != NONE {
-                    blocked = true;
-                    return;
-                }
                 // A neighbour in a window of its own: its margin too, up to the
                 // later of the two ends (its line is exact only after its own).
-                let (extra, until) = self
-                    .window_margin(k)
-                    .map_or((0.0, window), |(x, e)| (x, (e - now).max(window)));
+                // A cluster member (not integrated ahead, boxes without short
+                // axes): its line is exact until its next step (straying by
+                // its quiet margin until its quiet window ends, if quiet),
+                // after which its own predictions check this window
+                // (`check_windows`, or the quiet scan); touches on its line
+                // count only before its line ends.
+                let (extra, until, line_end) = if self.member_of[k as usize] != NONE {
+                    let Some((extra, until)) = self.member_reach(k) else {
+                        blocked = Scan::Cluster;
+                        return;
+                    };
+                    *beside = true;
+                    (extra, until - now, self.line_end(k))
+                } else {
+                    let (extra, until) = self
+                        .window_margin(k)
+                        .map_or((0.0, window), |(x, e)| (x, (e - now).max(window)));
+                    (extra, until, f64::INFINITY)
+                };
+                let member = line_end < f64::INFINITY;
                 let other_state = &self.particles[k as usize];
                 let rk = other_state.pos + other_state.vel * (now - other_state.time);
                 // Inside an interior block no image is needed (`direct_blocks`).
@@ -378,14 +415,22 @@ impl<C: Calendar> EventEngine<C> {
                 let v = other_state.vel - vel;
                 let reach = self.sigma + margin + extra;
                 let delay = if self.any_small_axis {
+                    if member {
+                        blocked = Scan::Cluster;
+                        return;
+                    }
                     let mut near = false;
                     self.for_each_image(&d, |d| {
                         near |= reach_time(d, &v, reach).is_some_and(|delay| delay <= until);
                     });
                     if near {
                         // As below, with the full margin and every image.
-                        if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
-                            blocked = true;
+                        if extra > 0.0 {
+                            blocked = Scan::Window;
+                            return;
+                        }
+                        if candidates.len() >= MAX_CANDIDATES {
+                            blocked = Scan::Crowded;
                             return;
                         }
                         candidates.push((m, k));
@@ -403,13 +448,21 @@ impl<C: Calendar> EventEngine<C> {
                     let reach = self.sigma + spread + extra;
                     let dc = d + to_centre;
                     let vc = other_state.vel - centre;
-                    if comes_within(&dc, &vc, reach, 0.0, window)
+                    if comes_within(&dc, &vc, reach, 0.0, window.min(until))
                         || (until > window && comes_within(&d, &v, reach, window, until))
                     {
                         // A free neighbour that close is checked against the
                         // true path of the member later (`path_clear`).
-                        if extra > 0.0 || candidates.len() >= MAX_CANDIDATES {
-                            blocked = true;
+                        if member {
+                            blocked = Scan::Cluster;
+                            return;
+                        }
+                        if extra > 0.0 {
+                            blocked = Scan::Window;
+                            return;
+                        }
+                        if candidates.len() >= MAX_CANDIDATES {
+                            blocked = Scan::Crowded;
                             return;
                         }
                         candidates.push((m, k));
@@ -431,12 +484,12 @@ impl<C: Calendar> EventEngine<C> {
                 // contact on, where the stored line is the true one (the
                 // certificate keeps the true path apart before; the stored line
                 // itself is not certified inside the window).
-                if delay.is_finite() {
+                if delay.is_finite() && end + delay <= line_end {
                     touches.push((end + delay, k));
                 }
             },
         );
-        if blocked { Scan::Blocked } else { Scan::Clear }
+        blocked
     }
 
     /// Next touch [s] of two partners of an exact contact (lines at now,
@@ -522,6 +575,25 @@ impl<C: Calendar> EventEngine<C> {
             }
         }
         true
+    }
+
+    /// For the certificate scan, cluster member `k`'s line: (how far its
+    /// true path may stray from it \[m], until when that holds, local \[s]):
+    /// (quiet margin, quiet end) while its cluster is quiet, else (0, its
+    /// next step). None for a cluster integrated ahead (`plan`), whose
+    /// stored state is not its line.
+    fn member_reach(&self, k: u32) -> Option<(f64, f64)> {
+        let c = self.member_of[k as usize];
+        let cluster = self.clusters.get(c as usize)?.as_ref()?;
+        if cluster.plan.is_some() {
+            return None;
+        }
+        let (quiet, quiet_end) = self.quiet_margin(k);
+        if quiet > 0.0 {
+            Some((quiet, quiet_end))
+        } else {
+            Some((0.0, cluster.next_step))
+        }
     }
 
     /// The window's members, if `j` is in one.
