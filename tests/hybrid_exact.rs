@@ -417,22 +417,6 @@ fn a_window_demoted_from_inside_a_cluster_step_gets_its_own_slot() {
     }
 }
 
-/// Hertz energy of every overlapping pair in `s` [J] (minimum image).
-fn geometric_elastic_energy(s: &System) -> f64 {
-    let sigma = 2.0 * s.constants.radius;
-    let mut total = 0.0;
-    for i in 0..s.len() {
-        for j in i + 1..s.len() {
-            let d = s
-                .boundaries
-                .minimum_image(s.positions[j] - s.positions[i])
-                .norm();
-            total += s.constants.pair.energy(sigma - d);
-        }
-    }
-    total
-}
-
 /// Session 9: an exact window may open beside a cluster (its members'
 /// lines checked until their next step, or their quiet window's end; later
 /// their own predictions check the window). At ν = 0.3, T* = 1e-6 a fifth
@@ -457,7 +441,7 @@ fn exact_windows_beside_clusters_keep_the_gas_consistent() {
             let s = e.snapshot();
             let scale = mass * (3.0 * d.temperature).sqrt() * 500.0;
             assert!((s.momentum() - p0).norm() < 1e-12 * scale, "momentum");
-            let (engine_side, geometric) = (e.elastic_energy(), geometric_elastic_energy(&s));
+            let (engine_side, geometric) = (e.elastic_energy(), s.overlap_energy());
             assert!(
                 (geometric - engine_side).abs() <= 1e-9 * geometric.max(engine_side) + 1e-30,
                 "n_sub {substeps}, piece {k}: overlaps hold {geometric:e} J, open contacts {engine_side:e} J"

@@ -60,15 +60,30 @@ impl System {
     pub fn min_pair_distance_ratio(&self) -> f64 {
         let sigma = 2.0 * self.constants.radius;
         let mut best = f64::INFINITY;
+        self.for_each_pair_distance(|d| best = best.min(d / sigma));
+        best
+    }
+
+    /// Hertz energy of every overlapping pair \[J], from the positions alone
+    /// (O(N²), for tests and checks): equals the engines' elastic energy of
+    /// their open contacts when every overlap is a contact.
+    pub fn overlap_energy(&self) -> f64 {
+        let sigma = 2.0 * self.constants.radius;
+        let mut total = 0.0;
+        self.for_each_pair_distance(|d| total += self.constants.pair.energy(sigma - d));
+        total
+    }
+
+    /// Calls `f` with the centre distance \[m] of every pair (minimum image).
+    fn for_each_pair_distance(&self, mut f: impl FnMut(f64)) {
         for i in 0..self.len() {
             for j in i + 1..self.len() {
                 let d = self
                     .boundaries
                     .minimum_image(self.positions[j] - self.positions[i])
                     .norm();
-                best = best.min(d / sigma);
+                f(d);
             }
         }
-        best
     }
 }
