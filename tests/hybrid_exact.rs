@@ -468,3 +468,107 @@ fn exact_windows_beside_clusters_keep_the_gas_consistent() {
         drifts[1]
     );
 }
+
+/// The quiet branch of the certificate, set up on purpose: Q sits in a slow
+/// wall contact that is quiet and watches W (W touches it late); C hits D
+/// head-on nearby, and D leaves straight at Q. D's post-contact line
+/// reaches Q inside Q's quiet window but after Q's next step, and Q's
+/// cluster does not watch D, so the pair C–D must not be taken exactly
+/// unless the certificate counts Q's quiet margin until its window ends
+/// (checked by mutation: with the quiet margin ignored, D passes through Q
+/// and the overlap check fails). Whatever the engine does, D must hit Q (Q
+/// leaves with +x velocity), every overlap must be an open contact, and
+/// energy must hold.
+#[test]
+fn an_exact_pair_aimed_at_a_quiet_wall_contact_does_not_pass_through_it() {
+    let constants = Material::default().constants();
+    let r = constants.radius;
+    let sigma = 2.0 * r;
+    let l = 40.0 * r;
+    let boundaries = Boundaries {
+        lengths: [l; 3],
+        periodic: [true, true, false],
+        piston: None,
+    };
+    // Q: 0.05 m/s onto the lower wall, touching it at t_q; its quiet margin
+    // is about 2.1 u_q × (1.25 t_cw) (`cluster::try_quiet`).
+    let u_q = 0.05;
+    let t_cw = constants.wall.duration(u_q);
+    let gap_q = 0.02 * r;
+    let t_q = gap_q / u_q;
+    let height = r + gap_q;
+    let q = Vec3::new(0.5 * l, 0.5 * l, height);
+    let quiet_margin = 2.1 * u_q * 1.25 * t_cw;
+    // D at rest on Q's −x side; C hits it head-on at t₁ = t_q + 0.05 t_cw and
+    // D leaves at v₀. The gap leaves D's true path during the contact (it
+    // covers about v₀ τ / 2) clear of Q's margin; the touch follows soon after.
+    let v0 = 2.0;
+    let t1 = t_q + 0.05 * t_cw;
+    let tau = constants.pair.duration(v0);
+    let g_d = 0.5 * v0 * tau + 3.0 * quiet_margin;
+    // D and C fly higher than Q, clear of the wall by more than the
+    // window's margin (≈ v₀ τ / 2), so D hits Q slightly off-centre.
+    let lift = 1.5 * v0 * tau - gap_q;
+    let d = q + Vec3::new(-(sigma + g_d), 0.0, lift);
+    let v_c = Vec3::new(v0, 0.0, 0.0);
+    let c = d - Vec3::new(sigma, 0.0, 0.0) - v_c * t1;
+    let t_dq = t1 + tau + (g_d - 0.5 * v0 * tau) / v0;
+    assert!(
+        t_dq < t_q + 1.0 * t_cw && t_dq > t1 + tau + 0.05 * t_cw,
+        "timeline: D at Q {t_dq:e} s, Q's contact {t_q:e} + {t_cw:e} s, tau {tau:e} s"
+    );
+    // W: slow, from +y, touching Q late in its quiet window (so Q's
+    // cluster is quiet with a watch list, not integrated ahead).
+    let u_w = 0.01;
+    let t_w = t_q + 0.9 * t_cw;
+    let w = q + Vec3::new(0.0, sigma + u_w * t_w, 0.0);
+    // Spectators at rest far away, so that the grid has enough cells per
+    // axis for the general certificate (a box of a few cells takes the
+    // every-image path, where a cluster neighbour always refuses).
+    let mut positions = vec![q, d, c, w];
+    let mut velocities = vec![
+        Vec3::new(0.0, 0.0, -u_q),
+        Vec3::zeros(),
+        v_c,
+        Vec3::new(0.0, -u_w, 0.0),
+    ];
+    for k in 0..12 {
+        positions.push(Vec3::new((k as f64 + 0.5) * l / 12.0, 0.1 * l, 0.5 * l));
+        velocities.push(Vec3::zeros());
+    }
+    let start = System {
+        constants,
+        boundaries,
+        positions,
+        velocities,
+        time: 0.0,
+    };
+    assert!(start.min_pair_distance_ratio() > 1.0);
+    let e0 = start.kinetic_energy();
+    let mut e = engine(start, 50, true);
+    let t_end = t_q + 3.0 * t_cw;
+    for k in 1..=60 {
+        e.run_until(t_end * k as f64 / 60.0).unwrap();
+        let s = e.snapshot();
+        let (inside, geometric) = (e.elastic_energy(), s.overlap_energy());
+        assert!(
+            (geometric - inside).abs() <= 1e-9 * geometric.max(inside) + 1e-30,
+            "piece {k}: overlaps hold {geometric:e} J, open contacts {inside:e} J ({:?})",
+            e.statistics()
+        );
+    }
+    let s = e.snapshot();
+    let stats = e.statistics().clone();
+    eprintln!(
+        "exact {}, refused for a cluster {}, quiet clusters {}, v_Q {:?}",
+        stats.exact_contacts, stats.exact_refused_cluster, stats.quiet_clusters, s.velocities[0]
+    );
+    assert!(stats.quiet_clusters >= 1, "{stats:?}");
+    assert!(
+        s.velocities[0].x > 0.1 * v0,
+        "D must have hit Q: v_Q = {:?} ({stats:?})",
+        s.velocities[0]
+    );
+    let de = ((s.kinetic_energy() + e.elastic_energy()) / e0 - 1.0).abs();
+    assert!(de < 1e-4, "energy {de:e} ({stats:?})");
+}

@@ -64,13 +64,22 @@ impl System {
         best
     }
 
-    /// Hertz energy of every overlapping pair \[J], from the positions alone
-    /// (O(N²), for tests and checks): equals the engines' elastic energy of
-    /// their open contacts when every overlap is a contact.
+    /// Hertz energy of every overlap \[J], pairs and walls (the piston at
+    /// this state's time), from the positions alone (O(N²), for tests and
+    /// checks): equals the engines' elastic energy of their open contacts
+    /// when every overlap is a contact.
     pub fn overlap_energy(&self) -> f64 {
-        let sigma = 2.0 * self.constants.radius;
+        let (radius, sigma) = (self.constants.radius, 2.0 * self.constants.radius);
         let mut total = 0.0;
         self.for_each_pair_distance(|d| total += self.constants.pair.energy(sigma - d));
+        for axis in (0..3).filter(|&a| !self.boundaries.periodic[a]) {
+            let lower = self.boundaries.lower_wall(axis, self.time);
+            let upper = self.boundaries.upper_wall(axis);
+            for p in &self.positions {
+                total += self.constants.wall.energy(radius - (p[axis] - lower));
+                total += self.constants.wall.energy(radius - (upper - p[axis]));
+            }
+        }
         total
     }
 
