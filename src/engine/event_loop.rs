@@ -87,17 +87,8 @@ const DRIFT_RANGE: (f64, f64) = (0.01, 0.1);
 /// the rule before, made a 27-cell block hold 1.7× hard mode's).
 pub(crate) fn hybrid_drift_margin(system: &System, sigma: f64) -> f64 {
     let (lo, hi) = (DRIFT_RANGE.0 * sigma, DRIFT_RANGE.1 * sigma);
-    let n = system.velocities.len();
-    if n == 0 {
-        return lo;
-    }
-    let mean = system.velocities.iter().sum::<Vec3>() / n as f64;
-    let square = system
-        .velocities
-        .iter()
-        .map(|v| (v - mean).norm_squared())
-        .sum::<f64>()
-        / n as f64;
+    // ⟨|v − u|²⟩ = 3 T; two particles' relative speed has twice that.
+    let square = 3.0 * system.temperature();
     let piston = system.boundaries.piston.map_or(0.0, |p| 2.0 * p.speed);
     let speed = (2.0 * square).sqrt().max(piston);
     if speed.is_nan() || speed <= 0.0 {
