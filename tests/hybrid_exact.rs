@@ -518,7 +518,9 @@ fn an_exact_pair_aimed_at_a_quiet_wall_contact_does_not_pass_through_it() {
         "timeline: D at Q {t_dq:e} s, Q's contact {t_q:e} + {t_cw:e} s, tau {tau:e} s"
     );
     // W: slow, from +y, touching Q late in its quiet window (so Q's
-    // cluster is quiet with a watch list, not integrated ahead).
+    // cluster is quiet with a watch list; since session 10 its sub-steps
+    // are integrated ahead up to W's touch, and the certificate reads the
+    // line of its last committed kick with the quiet margin).
     let u_w = 0.01;
     let t_w = t_q + 0.9 * t_cw;
     let w = q + Vec3::new(0.0, sigma + u_w * t_w, 0.0);

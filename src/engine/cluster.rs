@@ -22,7 +22,7 @@
 //! they are applied together (weight (w + dt)/2).
 
 use super::event_loop::{
-    Cluster, Contact, ContactModel, ContactRecord, EventEngine, NONE, Partner,
+    Cluster, Contact, ContactModel, ContactRecord, EventEngine, NONE, ParticleState, Partner,
 };
 use crate::Vec3;
 use crate::error::Error;
@@ -774,12 +774,19 @@ impl<C: Calendar> EventEngine<C> {
         if quiet || (!tried && self.try_quiet(slot, t)?) {
             self.stats.quiet_steps += 1;
             let c = self.clusters[slot as usize].as_ref().expect("installed");
-            if c.watched == 0 {
-                let target = self.plan_quiet(slot);
+            // With no watched neighbour touching a member in the coming
+            // drift (all still free, so that `predict_pair` would push
+            // nothing else), nothing is predicted now and the sub-steps
+            // after it are integrated ahead, each drift checked against the
+            // watched the same way; the first drift with such a touch is
+            // stepped as an event and predicts it.
+            let (ids, count) = (c.watch, usize::from(c.watched));
+            if count == 0 || !self.watched_touch(&c.members, &ids[..count], end) {
+                let target = self.plan_quiet(slot, &ids[..count]);
                 return self.schedule(slot, target);
             }
             // A step at a time, predicting against the watched alone.
-            watch = Some((c.watch, usize::from(c.watched)));
+            watch = Some((ids, count));
         }
         self.schedule(slot, end)?;
         let members = std::mem::take(
@@ -1137,9 +1144,28 @@ impl<C: Calendar> EventEngine<C> {
         ))
     }
 
+    /// Whether a neighbour in `watched` may touch a member of `members`
+    /// (states at the engine's clock) before `end` [s], or is no longer
+    /// free (its predictions are then more than a touch time): true if
+    /// [`Self::predict_pair`] of a member against it could push anything.
+    fn watched_touch(&self, members: &[u32], watched: &[u32], end: f64) -> bool {
+        let t = self.now;
+        watched.iter().any(|&k| {
+            let uk = k as usize;
+            self.member_of[uk] != NONE
+                || self.window_of[uk] != NONE
+                || members.iter().any(|&m| {
+                    self.window_of[m as usize] != NONE
+                        || t + self.free_delay_at::<true>(&self.particles[m as usize], k, t) <= end
+                })
+        })
+    }
+
     /// Integrates quiet cluster `slot` ahead from its current kick
-    /// ([`QuietPlan`]) and returns the time of the step that must be an event.
-    fn plan_quiet(&mut self, slot: u32) -> f64 {
+    /// ([`QuietPlan`]), each planned drift checked against the free
+    /// neighbours `watched`, and returns the time of the step that must be
+    /// an event.
+    fn plan_quiet(&mut self, slot: u32, watched: &[u32]) -> f64 {
         // With the re-basing checked after every event, the plan must stay
         // short of the count at which it would fall.
         let budget = if !self.quiet_plans {
@@ -1157,7 +1183,7 @@ impl<C: Calendar> EventEngine<C> {
         let mut plain = 0;
         if c.contacts.len() == 1 && c.members.len() <= 2 {
             let most = u32::try_from(budget).unwrap_or(u32::MAX);
-            plain = self.quiet_run(c, &mut state, most, None).0;
+            plain = self.quiet_run(c, &mut state, most, None, watched).0;
         }
         let c = self.clusters[slot as usize].as_mut().expect("checked");
         if plain > 0 {
@@ -1225,6 +1251,7 @@ impl<C: Calendar> EventEngine<C> {
         s: &mut QuietState,
         most: u32,
         horizon: Option<(u32, Event)>,
+        watched: &[u32],
     ) -> (u32, bool) {
         let contact = &c.contacts[0];
         let n = c.members.len();
@@ -1369,10 +1396,25 @@ impl<C: Calendar> EventEngine<C> {
             // Kicks, closing and opening together.
             let weight = 0.5 * ((t - last_kick) + dt);
             let dv = force_vector * (weight / mass);
-            vel_a += dv;
+            let (new_a, new_b) = (vel_a + dv, vel_b - dv);
+            // The drift after this kick, against the watched: a touch in it
+            // is predicted by this step as an event (`predict_cluster`).
+            if !watched.is_empty() {
+                let lines = [(p_a, new_a), (p_b, new_b)];
+                let touch = lines[..n].iter().any(|&(pos, vel)| {
+                    let own = ParticleState { pos, vel, time: t };
+                    watched
+                        .iter()
+                        .any(|&k| t + self.free_delay_at::<true>(&own, k, t) <= end)
+                });
+                if touch {
+                    break true;
+                }
+            }
+            vel_a = new_a;
             match contact.partner {
                 Partner::Particle(_) => {
-                    vel_b -= dv;
+                    vel_b = new_b;
                     virial += pair_virial * weight;
                 }
                 Partner::Wall(w) => wall_impulse -= mass * dv[usize::from(w / 2)],
@@ -1474,7 +1516,10 @@ impl<C: Calendar> EventEngine<C> {
         }
         let mut state = self.quiet_state(c);
         let most = plan.plain - plan.done;
-        let (steps, not_plain) = self.quiet_run(c, &mut state, most, Some((slot, horizon)));
+        // (Without the watch: these steps were checked against the watched
+        // lines when planned, and those lines held until now; one that
+        // changes now may differ, and predicts against the members itself.)
+        let (steps, not_plain) = self.quiet_run(c, &mut state, most, Some((slot, horizon)), &[]);
         self.commit_quiet(slot, &state, steps);
         self.lazy_pending -= u64::from(steps);
         if let Some(p) = self.clusters[slot as usize]
@@ -1506,7 +1551,7 @@ impl<C: Calendar> EventEngine<C> {
         }
         let c = self.clusters[slot as usize].as_ref().expect("checked");
         let mut state = self.quiet_state(c);
-        let (steps, not_plain) = self.quiet_run(c, &mut state, left, None);
+        let (steps, not_plain) = self.quiet_run(c, &mut state, left, None, &[]);
         self.commit_quiet(slot, &state, left);
         if not_plain || steps < left {
             return Err(self.reintegrated_differently(slot));

@@ -294,8 +294,9 @@ pub(crate) struct Cluster {
     /// (`cluster::QuietPlan`).
     pub plan: Option<super::cluster::QuietPlan>,
     /// Free neighbours found within reach when the cluster went quiet: it
-    /// then predicts against these alone at every drift (and plans nothing
-    /// ahead); the first `watched` entries are valid.
+    /// then predicts against these alone at every drift, and a quiet plan
+    /// stops at the first drift in which one of them touches a member; the
+    /// first `watched` entries are valid.
     pub watch: [u32; super::cluster::MAX_WATCHED],
     pub watched: u8,
 }
@@ -951,8 +952,21 @@ impl<C: Calendar> EventEngine<C> {
     /// hybrid's free partners. `IMAGE` as in [`Self::free_touch`].
     #[inline(always)]
     fn free_delay<const IMAGE: bool>(&self, own: &ParticleState, j: u32) -> f64 {
+        self.free_delay_at::<IMAGE>(own, j, self.now)
+    }
+
+    /// [`Self::free_delay`] with `own` given at time `now` [s] (local)
+    /// instead of the engine's clock: a quiet plan's check of its watched
+    /// neighbours at a sub-step ahead (`cluster::quiet_run`).
+    #[inline(always)]
+    pub(crate) fn free_delay_at<const IMAGE: bool>(
+        &self,
+        own: &ParticleState,
+        j: u32,
+        now: f64,
+    ) -> f64 {
         let other = &self.particles[j as usize];
-        let rj = other.pos + other.vel * (self.now - other.time);
+        let rj = other.pos + other.vel * (now - other.time);
         let d = if IMAGE {
             self.nearest_image(rj - own.pos)
         } else {

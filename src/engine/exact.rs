@@ -28,8 +28,9 @@
 //! (its next step; with its quiet margin until its quiet window ends, if its
 //! cluster is quiet): from then on its own predictions see the window
 //! (`check_windows`, or the quiet scan), and its touches with the members
-//! are stored only up to its line's end. A near cluster member, a cluster
-//! integrated ahead (a quiet plan), more than `MAX_CANDIDATES` candidates, a
+//! are stored only up to its line's end (for a cluster integrated ahead,
+//! a quiet plan, the line of its last committed kick, which the quiet margin
+//! covers). A near cluster member, more than `MAX_CANDIDATES` candidates, a
 //! failed path check or a wall sends the pair to the resolved path instead
 //! (nothing has been changed by then); `EventStatistics::exact_refused_*`
 //! count the reasons.
@@ -381,8 +382,9 @@ impl<C: Calendar> EventEngine<C> {
                 }
                 // A neighbour in a window of its own: its margin too, up to the
                 // later of the two ends (its line is exact only after its own).
-                // A cluster member (not integrated ahead, boxes without short
-                // axes): its line is exact until its next step (straying by
+                // A cluster member (boxes without short axes; integrated
+                // ahead: its committed line): its line is exact until its
+                // next step (straying by
                 // its quiet margin until its quiet window ends, if quiet),
                 // after which its own predictions check this window
                 // (`check_windows`, or the quiet scan); touches on its line
@@ -580,17 +582,19 @@ impl<C: Calendar> EventEngine<C> {
     /// For the certificate scan, cluster member `k`'s line: (how far its
     /// true path may stray from it \[m], until when that holds, local \[s]):
     /// (quiet margin, quiet end) while its cluster is quiet, else (0, its
-    /// next step). None for a cluster integrated ahead (`plan`), whose
-    /// stored state is not its line.
+    /// next step). A cluster integrated ahead (`plan`) is taken as quiet:
+    /// its stored state is the line of its last committed kick, and the
+    /// quiet margin bounds how far the true path strays from every line the
+    /// member has in the window, so from that one too. None for a plan at
+    /// the very end of its window (no margin left to rely on).
     fn member_reach(&self, k: u32) -> Option<(f64, f64)> {
         let c = self.member_of[k as usize];
         let cluster = self.clusters.get(c as usize)?.as_ref()?;
-        if cluster.plan.is_some() {
-            return None;
-        }
         let (quiet, quiet_end) = self.quiet_margin(k);
         if quiet > 0.0 {
             Some((quiet, quiet_end))
+        } else if cluster.plan.is_some() {
+            None
         } else {
             Some((0.0, cluster.next_step))
         }
