@@ -176,19 +176,14 @@ pub(crate) struct QuietPlan {
     done: u32,
 }
 
-/// `p + v (to − from)`, the position `position_at` gives on the line of a
-/// particle at `p` at time `from`. Right after `advance` moved it to `to`
-/// this is `p` itself unless a coordinate is zero (where +0 and −0 may
-/// differ) or `v` or the time is not finite; then the comparison, which is
-/// predicted, replaces a multiply and an add in the chain of dependent
-/// operations of a quiet sub-step.
-#[inline]
+/// The position `position_at` gives on the line of a particle at `p` at
+/// time `from`: `p` itself at `to` = `from`, else `p + v (to − from)`.
+/// Right after `advance` moved it to `to` this is `p`, and the comparison,
+/// which is predicted, replaces a multiply and an add in the chain of
+/// dependent operations of a quiet sub-step.
+#[inline(always)]
 fn on_line(p: &Vec3, v: &Vec3, from: f64, to: f64) -> Vec3 {
-    if from == to && to.is_finite() && (0..3).all(|a| p[a] != 0.0 && v[a].is_finite()) {
-        *p
-    } else {
-        p + v * (to - from)
-    }
+    if from == to { *p } else { p + v * (to - from) }
 }
 
 /// Whether `p` lies in the box `(lo, hi)`, bounds included.

@@ -734,11 +734,17 @@ impl<C: Calendar> EventEngine<C> {
         self.clusters.iter().filter(|c| c.is_some()).count()
     }
 
-    /// Position of particle `i` at local time `t` on its current line [m].
+    /// Position of particle `i` at local time `t` on its current line [m]:
+    /// its stored position itself at its own time (`p + v · 0` would turn a
+    /// −0 coordinate into +0, and a non-finite velocity into NaN).
     #[inline]
     pub(crate) fn position_at(&self, i: u32, t: f64) -> Vec3 {
         let p = &self.particles[i as usize];
-        p.pos + p.vel * (t - p.time)
+        if t == p.time {
+            p.pos
+        } else {
+            p.pos + p.vel * (t - p.time)
+        }
     }
 
     /// Lower-wall position of `axis` at local time `t` [m].
