@@ -1161,6 +1161,38 @@ impl<C: Calendar> EventEngine<C> {
         d
     }
 
+    /// Whether the lines at minimum-imaged separation `d` [m] and relative
+    /// velocity `v` [m/s] surely stay apart for the next `tau` [s]:
+    /// |d|² > 2 (σ² + |v|² τ²) ≥ (σ + |v| τ)² (with 1e-9 to spare), in a box
+    /// with one image per pair. Cluster members predict one drift at a
+    /// time, and most of their neighbours are that far; false for τ = ∞ or
+    /// NaN input.
+    #[inline(always)]
+    fn beyond_reach(&self, d: &Vec3, v: &Vec3, tau: f64) -> bool {
+        !self.any_small_axis
+            && d.norm_squared()
+                > 2.0 * (1.0 + 1e-9) * (self.sigma_squared + v.norm_squared() * (tau * tau))
+    }
+
+    /// [`Self::free_delay`] (with the nearest image) for a prediction that
+    /// only counts up to `tau` [s] from now: ∞ at once for a neighbour
+    /// [`Self::beyond_reach`], else the same bits.
+    #[inline(always)]
+    fn free_delay_within(&self, own: &ParticleState, j: u32, tau: f64) -> f64 {
+        let other = &self.particles[j as usize];
+        let rj = other.pos + other.vel * (self.now - other.time);
+        let d = self.nearest_image(rj - own.pos);
+        let v = other.vel - own.vel;
+        if self.beyond_reach(&d, &v, tau) {
+            return f64::INFINITY;
+        }
+        if self.any_small_axis {
+            self.touch_delay(&d, &v)
+        } else {
+            predict::touch_time_squared(&d, &v, self.sigma_squared).unwrap_or(f64::INFINITY)
+        }
+    }
+
     /// Delay [s] until the lines at minimum-imaged separation `d` [m] and
     /// relative velocity `v` [m/s] touch, over the images that can
     /// ([`Self::for_each_image`]); ∞ if never.
@@ -1229,7 +1261,11 @@ impl<C: Calendar> EventEngine<C> {
             // operations as the general path below, bit for bit: tested
             // nearest image, same quadratic).
             let own = self.particles[ui];
-            let delay = self.free_delay::<true>(&own, j);
+            let delay = if limit < f64::INFINITY {
+                self.free_delay_within(&own, j, limit - self.now)
+            } else {
+                self.free_delay::<true>(&own, j)
+            };
             if delay.is_finite() {
                 let t = self.now + delay;
                 if t <= limit {
@@ -1269,6 +1305,9 @@ impl<C: Calendar> EventEngine<C> {
             if near {
                 self.wake(j)?;
             }
+        }
+        if self.beyond_reach(&d, &v, limit - now) {
+            return Ok(());
         }
         let delay = self.touch_delay(&d, &v);
         if delay.is_finite() {
