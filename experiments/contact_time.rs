@@ -13,7 +13,8 @@
 //! `tc_over_tf.png` (measured points with error bars, Eq. 26 lines and a
 //! slope-2/5 guide) and `durations.png` (the contact-duration distribution of
 //! isolated pairs at ν = 0.1, T* = 1e-4 against the exact Maxwell–Boltzmann
-//! prediction). Files are written atomically.
+//! prediction). Files are written atomically; the CSV after every finished
+//! state point, so that a run stopped part-way (Ctrl-C) keeps its rows.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -41,6 +42,7 @@ struct Args {
 }
 
 /// One measured state point.
+#[derive(Clone)]
 struct Point {
     nu: f64,
     t_star: f64,
@@ -50,6 +52,7 @@ struct Point {
 }
 
 /// The part of a summary the table needs, from either driver.
+#[derive(Clone)]
 struct EventSummaryLike {
     t_star: f64,
     tc: f64,
@@ -183,6 +186,9 @@ fn main() {
     // two cores stay busy to the end.
     let clock = Instant::now();
     let bar = softgran::engine::event_driver::progress_bar(jobs.len() as u64, "state points");
+    // The CSV is rewritten (atomically) after every finished point, so a
+    // run stopped part-way keeps the rows it has measured.
+    let finished = std::sync::Mutex::new(Vec::<Point>::new());
     let mut points: Vec<Point> = jobs
         .par_iter()
         .map(|&(nu, t_star, mode)| {
@@ -198,23 +204,27 @@ fn main() {
             }
             let (s, seconds) =
                 measure(&scene, "<built-in contact_time scene>").unwrap_or_else(|e| fail(e));
-            bar.inc(1);
-            Point {
+            let point = Point {
                 nu,
                 t_star,
                 mode,
                 summary: s,
                 seconds,
+            };
+            {
+                let mut done = finished.lock().unwrap_or_else(|e| e.into_inner());
+                done.push(point.clone());
+                sort_points(&mut done);
+                if let Err(e) = write_table(&args.out, &done) {
+                    fail(e);
+                }
             }
+            bar.inc(1);
+            point
         })
         .collect();
     bar.finish_and_clear();
-    points.sort_by(|a, b| {
-        b.mode
-            .cmp(a.mode)
-            .then(a.nu.total_cmp(&b.nu))
-            .then(a.t_star.total_cmp(&b.t_star))
-    });
+    sort_points(&mut points);
     print_table(&points);
     println!(
         "\n{} state points in {:.1} s wall time",
@@ -276,7 +286,18 @@ fn print_table(points: &[Point]) {
     }
 }
 
-fn write_outputs(out: &Path, points: &[Point]) -> softgran::Result<()> {
+/// Hybrid rows first, then by ν and T*.
+fn sort_points(points: &mut [Point]) {
+    points.sort_by(|a, b| {
+        b.mode
+            .cmp(a.mode)
+            .then(a.nu.total_cmp(&b.nu))
+            .then(a.t_star.total_cmp(&b.t_star))
+    });
+}
+
+/// `contact_time.csv` under `out` (atomic).
+fn write_table(out: &Path, points: &[Point]) -> softgran::Result<()> {
     let rows: Vec<Vec<f64>> = points
         .iter()
         .map(|p| {
@@ -318,7 +339,12 @@ fn write_outputs(out: &Path, points: &[Point]) -> softgran::Result<()> {
             "wall_seconds",
         ],
         &rows,
-    )?;
+    )
+}
+
+/// The CSV and `tc_over_tf.png` under `out` (atomic).
+fn write_outputs(out: &Path, points: &[Point]) -> softgran::Result<()> {
+    write_table(out, points)?;
     let mut chart = Chart::new("t_c/t_f: hybrid measurement vs Eq. 26", "T*", "t_c / t_f")
         .log_x()
         .log_y();
