@@ -14,7 +14,10 @@
 //! slope-2/5 guide) and `durations.png` (the contact-duration distribution of
 //! isolated pairs at ν = 0.1, T* = 1e-4 against the exact Maxwell–Boltzmann
 //! prediction). Files are written atomically; the CSV after every finished
-//! state point, so that a run stopped part-way (Ctrl-C) keeps its rows.
+//! state point, so that a run stopped part-way (Ctrl-C) keeps its rows. A
+//! point the model cannot run (an impact faster than the Hertz law can
+//! stop, which the engine refuses) is reported as not measured and the
+//! sweep goes on; the exit code is then 1.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -189,6 +192,7 @@ fn main() {
     // The CSV is rewritten (atomically) after every finished point, so a
     // run stopped part-way keeps the rows it has measured.
     let finished = std::sync::Mutex::new(Vec::<Point>::new());
+    let failed = std::sync::Mutex::new(Vec::new());
     let mut points: Vec<Point> = jobs
         .par_iter()
         .map(|&(nu, t_star, mode)| {
@@ -202,8 +206,20 @@ fn main() {
             if nu > softgran::scene::RANDOM_PLACEMENT_MAX_VOLUME_FRACTION {
                 scene.initial.placement = softgran::scene::Placement::Lattice;
             }
-            let (s, seconds) =
-                measure(&scene, "<built-in contact_time scene>").unwrap_or_else(|e| fail(e));
+            // A point the model cannot run (an impact too fast for the
+            // Hertz law) is reported and skipped; the sweep goes on.
+            let (s, seconds) = match measure(&scene, "<built-in contact_time scene>") {
+                Ok(x) => x,
+                Err(e) => {
+                    eprintln!("contact_time: {mode} nu = {nu}, T* = {t_star:e}: {e}");
+                    failed
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push((nu, t_star, mode, e));
+                    bar.inc(1);
+                    return None;
+                }
+            };
             let point = Point {
                 nu,
                 t_star,
@@ -220,8 +236,9 @@ fn main() {
                 }
             }
             bar.inc(1);
-            point
+            Some(point)
         })
+        .flatten()
         .collect();
     bar.finish_and_clear();
     sort_points(&mut points);
@@ -231,6 +248,17 @@ fn main() {
         points.len(),
         clock.elapsed().as_secs_f64()
     );
+    let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
+    let any_failed = !failed.is_empty();
+    for (nu, t_star, mode, e) in &failed {
+        println!("not measured: {mode} nu = {nu}, T* = {t_star:e}: {e}");
+    }
+    if points.is_empty() {
+        if let Some((_, _, _, e)) = failed.into_iter().next() {
+            fail(e);
+        }
+        return;
+    }
     if let Err(e) = write_outputs(&args.out, &points) {
         fail(e);
     }
@@ -241,6 +269,9 @@ fn main() {
         "wrote {}/contact_time.csv, tc_over_tf.png, durations.png",
         args.out.display()
     );
+    if any_failed {
+        std::process::exit(1);
+    }
 }
 
 fn print_table(points: &[Point]) {
