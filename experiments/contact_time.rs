@@ -13,8 +13,10 @@
 //! `tc_over_tf.png` (measured points with error bars, Eq. 26 lines and a
 //! slope-2/5 guide) and `durations.png` (the contact-duration distribution of
 //! isolated pairs at ν = 0.1, T* = 1e-4 against the exact Maxwell–Boltzmann
-//! prediction). Files are written atomically; the CSV after every finished
-//! state point, so that a run stopped part-way (Ctrl-C) keeps its rows. A
+//! prediction). Files are written atomically. While the sweep runs,
+//! `contact_time.partial.csv` holds every finished state point, so that a
+//! run stopped part-way (Ctrl-C) keeps its rows; at the end it becomes
+//! `contact_time.csv`. A
 //! point the model cannot run (an impact faster than the Hertz law can
 //! stop, which the engine refuses) is reported as not measured and the
 //! sweep goes on; the exit code is then 1.
@@ -231,8 +233,9 @@ fn main() {
                 let mut done = finished.lock().unwrap_or_else(|e| e.into_inner());
                 done.push(point.clone());
                 sort_points(&mut done);
-                if let Err(e) = write_table(&args.out, &done) {
-                    fail(e);
+                let partial = args.out.join(PARTIAL);
+                if let Err(e) = write_table(&partial, &done) {
+                    eprintln!("contact_time: {e} (the sweep goes on)");
                 }
             }
             bar.inc(1);
@@ -327,8 +330,13 @@ fn sort_points(points: &mut [Point]) {
     });
 }
 
-/// `contact_time.csv` under `out` (atomic).
-fn write_table(out: &Path, points: &[Point]) -> softgran::Result<()> {
+/// The rows measured so far, while a sweep runs (renamed into
+/// `contact_time.csv` at its end, so a stopped run leaves the previous
+/// complete table in place).
+const PARTIAL: &str = "contact_time.partial.csv";
+
+/// The table of `points` as CSV at `path` (atomic).
+fn write_table(path: &Path, points: &[Point]) -> softgran::Result<()> {
     let rows: Vec<Vec<f64>> = points
         .iter()
         .map(|p| {
@@ -352,7 +360,7 @@ fn write_table(out: &Path, points: &[Point]) -> softgran::Result<()> {
         })
         .collect();
     write_csv(
-        &out.join("contact_time.csv"),
+        path,
         &[
             "dem",
             "nu",
@@ -375,7 +383,14 @@ fn write_table(out: &Path, points: &[Point]) -> softgran::Result<()> {
 
 /// The CSV and `tc_over_tf.png` under `out` (atomic).
 fn write_outputs(out: &Path, points: &[Point]) -> softgran::Result<()> {
-    write_table(out, points)?;
+    write_table(&out.join("contact_time.csv"), points)?;
+    let partial = out.join(PARTIAL);
+    if partial.exists() {
+        std::fs::remove_file(&partial).map_err(|source| softgran::Error::Io {
+            path: partial.clone(),
+            source,
+        })?;
+    }
     let mut chart = Chart::new("t_c/t_f: hybrid measurement vs Eq. 26", "T*", "t_c / t_f")
         .log_x()
         .log_y();

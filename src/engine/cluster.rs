@@ -43,6 +43,12 @@ pub const DRIFT_GUARD: f64 = 0.8;
 /// against at every drift) instead of giving up being quiet [–].
 pub(crate) const MAX_WATCHED: usize = 4;
 
+/// Relative slack [–] on a planned drift's end when it is checked against
+/// the watched (`EventEngine::quiet_run`): far above the round-off by which
+/// a watched neighbour's stored line can change without a change of line
+/// (a few ulps of position at a cell crossing, i.e. ~1e-16 L / v in time).
+const WATCH_SLACK: f64 = 1e-6;
+
 /// The watched neighbours collected by the quiet scans of one cluster.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Watch {
@@ -151,13 +157,15 @@ pub(crate) struct QuietState {
 
 /// Sub-steps of a quiet cluster integrated ahead, without calendar events.
 ///
-/// While a simple cluster is quiet nothing else can reach its members, so
-/// its sub-steps depend on its own state only. At the kick that makes it
-/// quiet the engine integrates them ahead, exactly as `step_cluster` would
-/// (same operations in the same order), up to the first step that is not
-/// *plain*: one at which a member changes cell (its new neighbourhood must
-/// be scanned with the state of that instant), the contact ends, or the next
-/// drift would leave the quiet window. Only that step, at `target`, goes on
+/// While a simple cluster is quiet nothing but its watched neighbours can
+/// reach its members, so its sub-steps depend on its own state only until
+/// one of those touches. At the kick that makes it quiet the engine
+/// integrates them ahead, exactly as `step_cluster` would (same operations
+/// in the same order), up to the first step that is not *plain*: one at
+/// which a member changes cell (its new neighbourhood must be scanned with
+/// the state of that instant), the contact ends, the next drift would leave
+/// the quiet window, or a watched neighbour may touch a member in the next
+/// drift. Only that step, at `target`, goes on
 /// the calendar (`Cluster::scheduled`). The engine's own arrays keep the state of the last
 /// committed kick; whoever needs a member at a later time (a neighbour's
 /// prediction, a scan, a wake-up, the end of a run, a re-basing) first
@@ -1394,13 +1402,18 @@ impl<C: Calendar> EventEngine<C> {
             let (new_a, new_b) = (vel_a + dv, vel_b - dv);
             // The drift after this kick, against the watched: a touch in it
             // is predicted by this step as an event (`predict_cluster`).
+            // A touch just past its end stops the plan too: a watched
+            // neighbour's stored line may be re-rounded before that step (a
+            // cell crossing advances and wraps it), and the step's own
+            // prediction must decide such a touch on the bits it then has.
             if !watched.is_empty() {
+                let slack_end = end + WATCH_SLACK * dt;
                 let lines = [(p_a, new_a), (p_b, new_b)];
                 let touch = lines[..n].iter().any(|&(pos, vel)| {
                     let own = ParticleState { pos, vel, time: t };
                     watched
                         .iter()
-                        .any(|&k| t + self.free_delay_at::<true>(&own, k, t) <= end)
+                        .any(|&k| t + self.free_delay_at::<true>(&own, k, t) <= slack_end)
                 });
                 if touch {
                     break true;
@@ -1512,8 +1525,11 @@ impl<C: Calendar> EventEngine<C> {
         let mut state = self.quiet_state(c);
         let most = plan.plain - plan.done;
         // (Without the watch: these steps were checked against the watched
-        // lines when planned, and those lines held until now; one that
-        // changes now may differ, and predicts against the members itself.)
+        // lines when planned. A watched neighbour that changed its line since
+        // did so where it could not reach the members' true paths before the
+        // quiet window ends: a touch or a cluster step of its own predicts
+        // against the members (waking this cluster if it is near), and an
+        // exact window is certified against them with their quiet margin.)
         let (steps, not_plain) = self.quiet_run(c, &mut state, most, Some((slot, horizon)), &[]);
         self.commit_quiet(slot, &state, steps);
         self.lazy_pending -= u64::from(steps);

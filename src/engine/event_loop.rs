@@ -639,8 +639,12 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Allows or forbids integrating a quiet cluster's sub-steps ahead of
     /// the calendar (`cluster::QuietPlan`). Either way the trajectory is the
-    /// same bit for bit (tested); false exists for that test and for
-    /// measuring the saving.
+    /// same bit for bit without exact pairs (tested); false exists for that
+    /// test and for measuring the saving. With `engine.binary = "exact"` the
+    /// two may differ: an exact window beside a planned cluster is certified
+    /// against the member's committed line, beside a stepped one against
+    /// its current line, and a watched neighbour in a window is predicted
+    /// (and may demote the window) only at a stepped drift.
     pub fn set_quiet_plans(&mut self, allowed: bool) {
         self.quiet_plans = allowed;
     }
@@ -1163,10 +1167,11 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Whether the lines at minimum-imaged separation `d` [m] and relative
     /// velocity `v` [m/s] surely stay apart for the next `tau` [s]:
-    /// |d|² > 2 (σ² + |v|² τ²) ≥ (σ + |v| τ)² (with 1e-9 to spare), in a box
-    /// with one image per pair. Cluster members predict one drift at a
-    /// time, and most of their neighbours are that far; false for τ = ∞ or
-    /// NaN input.
+    /// |d|² > 2 (σ² + |v|² τ²) ≥ (σ + |v| τ)² (with 1e-9 to spare, which
+    /// also covers a touch a few ulps past τ that `now + delay` would round
+    /// onto the limit), in a box with one image per pair. Cluster members
+    /// predict one drift at a time, and most of their neighbours are that
+    /// far; false for τ = ∞ or NaN input.
     #[inline(always)]
     fn beyond_reach(&self, d: &Vec3, v: &Vec3, tau: f64) -> bool {
         !self.any_small_axis
@@ -1258,8 +1263,10 @@ impl<C: Calendar> EventEngine<C> {
         if self.member_of[uj] == NONE && self.window_of[uj] == NONE && self.window_of[ui] == NONE {
             // A free partner (the common case): no cluster, plan, quiet or
             // window to ask about, so hard mode's lean computation (the same
-            // operations as the general path below, bit for bit: tested
-            // nearest image, same quadratic).
+            // operations as the general path below: tested nearest image,
+            // same quadratic; `position_at` returns the stored position
+            // itself at the particle's own time, where this adds v · 0,
+            // which differs only in the sign of a zero coordinate).
             let own = self.particles[ui];
             let delay = if limit < f64::INFINITY {
                 self.free_delay_within(&own, j, limit - self.now)
