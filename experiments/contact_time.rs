@@ -5,7 +5,7 @@
 //! Default: ν ∈ {0.1, 0.3} × T* ∈ {1e-8, 1e-6, 1e-4, 1e-2}, N = 2000, the
 //! paper's material, 5 free times of equilibration (then a rescale to the
 //! target T*) and 50 measured free times per point, points run in parallel.
-//! `--full`: ν from 0.05 to 0.45, T* from 1e-9 to 1e-1, N = 8000, and a
+//! `--full`: ν from 0.05 to 0.45, T* from 1e-9 to 1e-2, N = 8000, and a
 //! fixed-step DEM cross-check (n = 50) at the points where DEM is affordable
 //! (T* ≥ 1e-4). `--scene FILE`: one user scene (any mode), its row only.
 //!
@@ -96,6 +96,13 @@ fn scene_for(nu: f64, t_star: f64, n: usize, mode: &str, measured: f64) -> Scene
         format!("engine.mode=\"{mode}\""),
         "run.equilibrate={ free_times = 5 }".to_string(),
         format!("run.duration={{ free_times = {measured} }}"),
+        // Random placement jams above this; a lattice is melted by the
+        // equilibration instead.
+        if nu > softgran::scene::RANDOM_PLACEMENT_MAX_VOLUME_FRACTION {
+            "initial.placement=\"lattice\"".to_string()
+        } else {
+            "initial.placement=\"random\"".to_string()
+        },
     ];
     Scene::from_toml_str("version = 1", "<built-in contact_time scene>", &overrides)
         .unwrap_or_else(|e| fail(e.into()))
@@ -171,7 +178,9 @@ fn main() {
     let (nus, t_stars, n, measured): (Vec<f64>, Vec<f64>, usize, f64) = if args.full {
         (
             vec![0.05, 0.1, 0.2, 0.3, 0.45],
-            (0..9).map(|k| 10f64.powi(k - 9)).collect(),
+            // T* = 1e-1 is past the model: the tail of the impact speeds
+            // would overlap by more than a diameter (the engine refuses).
+            (0..8).map(|k| 10f64.powi(k - 9)).collect(),
             8000,
             200.0,
         )
@@ -198,16 +207,13 @@ fn main() {
     let mut points: Vec<Point> = jobs
         .par_iter()
         .map(|&(nu, t_star, mode)| {
-            let mut scene = scene_for(
+            let scene = scene_for(
                 nu,
                 t_star,
                 n,
                 mode,
                 if mode == "dem" { 20.0 } else { measured },
             );
-            if nu > softgran::scene::RANDOM_PLACEMENT_MAX_VOLUME_FRACTION {
-                scene.initial.placement = softgran::scene::Placement::Lattice;
-            }
             // A point the model cannot run (an impact too fast for the
             // Hertz law) is reported and skipped; the sweep goes on.
             let (s, seconds) = match measure(&scene, "<built-in contact_time scene>") {
