@@ -1181,7 +1181,10 @@ impl<C: Calendar> EventEngine<C> {
 
     /// [`Self::free_delay`] (with the nearest image) for a prediction that
     /// only counts up to `tau` [s] from now: ∞ at once for a neighbour
-    /// [`Self::beyond_reach`], else the same bits.
+    /// [`Self::beyond_reach`], else the same bits. (It repeats
+    /// `free_delay_at`'s lines on purpose: sharing them through a helper
+    /// that returns the separation cost hard mode 2.7 % more instructions
+    /// per run, callgrind at ν = 0.3.)
     #[inline(always)]
     fn free_delay_within(&self, own: &ParticleState, j: u32, tau: f64) -> f64 {
         let other = &self.particles[j as usize];

@@ -384,11 +384,10 @@ impl<C: Calendar> EventEngine<C> {
                 // later of the two ends (its line is exact only after its own).
                 // A cluster member (boxes without short axes; integrated
                 // ahead: its committed line): its line is exact until its
-                // next step (straying by
-                // its quiet margin until its quiet window ends, if quiet),
-                // after which its own predictions check this window
-                // (`check_windows`, or the quiet scan); touches on its line
-                // count only before its line ends.
+                // next step (straying by its quiet margin until its quiet
+                // window ends, if quiet), after which its own predictions
+                // check this window (`check_windows`, or the quiet scan);
+                // touches on its line count only before its line ends.
                 let (extra, until, line_end) = if self.member_of[k as usize] != NONE {
                     let Some((extra, until)) = self.member_reach(k) else {
                         blocked = Scan::Cluster;
