@@ -182,8 +182,9 @@ fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measur
     let mut engine: EventEngine<C> =
         EventEngine::with_scheme(system.clone(), ContactModel::Hard, scheme(nu)).expect("engine");
     let build_s = build.elapsed().as_secs_f64();
-    engine.run_pair_touches(melt * n as u64 / 2).expect("melt");
-    drop(engine.take_records());
+    // In chunks, as the timed part, so that the contact records of the
+    // melt do not set the memory peak.
+    timed_collisions(&mut engine, melt * n as u64 / 2);
     let s0 = engine.statistics().clone();
     let stale0 = engine.stale_dropped();
     let (wall, cpu) = timed_collisions(&mut engine, measure * n as u64 / 2);
