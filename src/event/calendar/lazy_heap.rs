@@ -58,8 +58,15 @@ pub struct LazyHeap {
 pub const RATE_POPS: u64 = 4;
 /// Expected pops per bucket [–].
 pub const TARGET_PER_BUCKET: f64 = 32.0;
-/// Buckets in the ring [–].
-pub const RING: u64 = 4096;
+/// Buckets in the ring [–]. Fewer buckets means fewer bucket tails being
+/// written at once (each push writes to the tail of its bucket, a cache line
+/// of its own) and more far-future events in the overflow list, where
+/// stale ones are dropped each ring cycle instead of lying in a bucket.
+/// 1024 against 4096: 7 % fewer last-level misses per collision at
+/// ν = 0.45 (callgrind, 512 KiB last level), 0–4 % more instructions, and
+/// 1.13–1.18× the collision rate at ν = 0.1, 0.3, 0.45 (N = 32 000, medians
+/// of 20 alternated rounds; `notes/event_speed.md`, session 11).
+pub const RING: u64 = 1024;
 
 /// The buckets in front of the heap.
 #[derive(Debug, Clone)]
