@@ -15,8 +15,8 @@
 //! isolated pairs at ν = 0.1, T* = 1e-4 against the exact Maxwell–Boltzmann
 //! prediction). Files are written atomically. While the sweep runs,
 //! `contact_time.partial.csv` holds every finished state point, so that a
-//! run stopped part-way (Ctrl-C) keeps its rows; at the end it becomes
-//! `contact_time.csv`. A
+//! run stopped part-way (Ctrl-C) keeps its rows; at the end the full table
+//! is written to `contact_time.csv` and the partial file removed. A
 //! point the model cannot run (an impact faster than the Hertz law can
 //! stop, which the engine refuses) is reported as not measured and the
 //! sweep goes on; the exit code is then 1.
@@ -336,9 +336,9 @@ fn sort_points(points: &mut [Point]) {
     });
 }
 
-/// The rows measured so far, while a sweep runs (renamed into
-/// `contact_time.csv` at its end, so a stopped run leaves the previous
-/// complete table in place).
+/// The rows measured so far, while a sweep runs (removed once
+/// `contact_time.csv` is written at its end, so a stopped run leaves the
+/// previous complete table in place).
 const PARTIAL: &str = "contact_time.partial.csv";
 
 /// The table of `points` as CSV at `path` (atomic).

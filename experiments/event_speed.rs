@@ -123,9 +123,18 @@ fn scene(n: usize, nu: f64, mode: &str, t_star: f64) -> (Scene, Derived, System)
 /// Runs `collisions` pair touches in chunks, dropping the contact records
 /// (an observer would take them), and returns (wall s, on-CPU s).
 fn timed_collisions<C: Calendar>(engine: &mut EventEngine<C>, collisions: u64) -> (f64, f64) {
-    const CHUNK: u64 = 50_000;
     let cpu0 = on_cpu_ns();
     let start = Instant::now();
+    run_collisions(engine, collisions);
+    let wall = start.elapsed().as_secs_f64();
+    (wall, (on_cpu_ns() - cpu0) as f64 * 1e-9)
+}
+
+/// Runs `collisions` pair collisions in chunks of 50 000, dropping the
+/// contact records after each, as an observer would (so that they never set
+/// the memory peak).
+fn run_collisions<C: Calendar>(engine: &mut EventEngine<C>, collisions: u64) {
+    const CHUNK: u64 = 50_000;
     let mut left = collisions;
     while left > 0 {
         let k = left.min(CHUNK);
@@ -133,8 +142,6 @@ fn timed_collisions<C: Calendar>(engine: &mut EventEngine<C>, collisions: u64) -
         drop(engine.take_records());
         left -= k;
     }
-    let wall = start.elapsed().as_secs_f64();
-    (wall, (on_cpu_ns() - cpu0) as f64 * 1e-9)
 }
 
 fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
@@ -182,9 +189,7 @@ fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measur
     let mut engine: EventEngine<C> =
         EventEngine::with_scheme(system.clone(), ContactModel::Hard, scheme(nu)).expect("engine");
     let build_s = build.elapsed().as_secs_f64();
-    // In chunks, as the timed part, so that the contact records of the
-    // melt do not set the memory peak.
-    timed_collisions(&mut engine, melt * n as u64 / 2);
+    run_collisions(&mut engine, melt * n as u64 / 2);
     let s0 = engine.statistics().clone();
     let stale0 = engine.stale_dropped();
     let (wall, cpu) = timed_collisions(&mut engine, measure * n as u64 / 2);
