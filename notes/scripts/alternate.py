@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Alternated hard-mode speed runs of several event_speed binaries.
 
-Usage: alternate.py ROUNDS N NU BINARY [BINARY ...]
+Usage: alternate.py [--melt M] [--measure K] ROUNDS N NU BINARY [BINARY ...]
 
 Each round runs every binary once (`--child --sizes N --densities NU
---calendars lazy --melt 10 --measure 8`), in forward order on even rounds and
+--calendars lazy --melt M --measure K`, default M = 10, K = 8; session 11's
+runs, matched to the reference code's windows, used 20 and 16), in forward
+order on even rounds and
 reversed on odd ones, and reads the collisions/s column. Prints, per binary,
 the median and the maximum rate and the median (min-max) of its per-round
 ratio to the first binary. The machine's speed drifts by up to 2x over
@@ -14,11 +16,19 @@ import statistics
 import subprocess
 import sys
 
-rounds, n, nu = int(sys.argv[1]), sys.argv[2], sys.argv[3]
-binaries = sys.argv[4:]
+argv = sys.argv[1:]
+melt, measure = "10", "8"
+while argv and argv[0] in ("--melt", "--measure"):
+    if argv[0] == "--melt":
+        melt = argv[1]
+    else:
+        measure = argv[1]
+    argv = argv[2:]
+rounds, n, nu = int(argv[0]), argv[1], argv[2]
+binaries = argv[3:]
 rates = [[] for _ in binaries]
 args = ["--child", "--sizes", n, "--densities", nu, "--calendars", "lazy",
-        "--melt", "10", "--measure", "8"]
+        "--melt", melt, "--measure", measure]
 for r in range(rounds):
     order = range(len(binaries)) if r % 2 == 0 else reversed(range(len(binaries)))
     for k in order:
