@@ -81,6 +81,10 @@ impl Watch {
     }
 }
 
+/// Longest wait, in non-quiet steps, between two tries of a cluster to go
+/// quiet after failed ones (`EventEngine::predict_cluster`) [–].
+pub(crate) const MAX_QUIET_WAIT: u8 = 16;
+
 /// Length of the quiet window of a simple cluster in units of t_c(v_n) [–]:
 /// a little longer than the binary contact itself (oblique contacts are
 /// shorter than t_c(v_n), see `notes/hybrid.md`).
@@ -748,13 +752,22 @@ impl<C: Calendar> EventEngine<C> {
     /// third body can reach for a while: see [`Self::try_quiet`]).
     fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
         let (end, quiet, tried) = {
-            let cluster = self.clusters[slot as usize].as_ref().expect("installed");
+            let cluster = self.clusters[slot as usize].as_mut().expect("installed");
             // Quiet only if the whole coming drift lies inside the window:
             // the guarantee says nothing about what follows it. A window
-            // that ran out may be tried again (once: a failed try clears it).
+            // that ran out may be tried again at once; after a failed try
+            // the cluster waits a number of steps that doubles with every
+            // failure in a row (what blocked it, often a neighbour's own
+            // contact, may be gone by then; a try costs about what one
+            // non-quiet step's predictions cost).
             let quiet = cluster.next_step <= cluster.quiet_until;
             let expired = !quiet && cluster.quiet_until > f64::NEG_INFINITY;
-            (cluster.next_step, quiet, cluster.quiet_tried && !expired)
+            let mut tried = cluster.quiet_tried && !expired;
+            if tried && !quiet {
+                cluster.quiet_wait = cluster.quiet_wait.saturating_sub(1);
+                tried = cluster.quiet_wait > 0;
+            }
+            (cluster.next_step, quiet, tried)
         };
         // The members' lines changed at this kick: every event predicted on
         // the old lines (by them or against them) is stale, quiet or not.
@@ -774,7 +787,13 @@ impl<C: Calendar> EventEngine<C> {
         // Quiet: nothing but the watched neighbours (if any) can reach the
         // members before the window ends.
         let mut watch = None;
-        if quiet || (!tried && self.try_quiet(slot, t)?) {
+        let quiet = quiet || (!tried && self.try_quiet(slot, t)?);
+        if !quiet && !tried {
+            let c = self.clusters[slot as usize].as_mut().expect("installed");
+            c.quiet_wait = c.quiet_backoff;
+            c.quiet_backoff = c.quiet_backoff.saturating_mul(2).min(MAX_QUIET_WAIT);
+        }
+        if quiet {
             self.stats.quiet_steps += 1;
             let c = self.clusters[slot as usize].as_ref().expect("installed");
             // With no watched neighbour touching a member in the coming
@@ -910,6 +929,7 @@ impl<C: Calendar> EventEngine<C> {
         }
         let cluster = self.clusters[slot as usize].as_mut().expect("installed");
         cluster.quiet_until = until;
+        cluster.quiet_backoff = 1;
         cluster.margin = margin;
         cluster.watch = watch.ids;
         cluster.watched = watch.count;

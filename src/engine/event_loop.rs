@@ -287,6 +287,11 @@ pub(crate) struct Cluster {
     /// when it is woken, changes composition, or a member's new cell finds
     /// a neighbour within reach: it then tries again).
     pub quiet_tried: bool,
+    /// After a failed try: non-quiet steps left before the next one [–].
+    pub quiet_wait: u8,
+    /// The wait set by the next failed try (doubling from 1 up to
+    /// `cluster::MAX_QUIET_WAIT`, back to 1 once the cluster goes quiet) [–].
+    pub quiet_backoff: u8,
     /// Time [s] of the one cluster-step event that is current for this
     /// cluster (`next_step`, or the target of a quiet plan).
     pub scheduled: f64,
@@ -311,6 +316,8 @@ impl Cluster {
             quiet_until: f64::NEG_INFINITY,
             margin: 0.0,
             quiet_tried: false,
+            quiet_wait: 0,
+            quiet_backoff: 1,
             scheduled: next_step,
             plan: None,
             watch: [NONE; super::cluster::MAX_WATCHED],
