@@ -50,7 +50,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use softgran::derived::Derived;
-use softgran::engine::{ContactModel, EventEngine, EventStatistics, HardScheme};
+use softgran::engine::{ContactModel, EventEngine, HardScheme};
 use softgran::event::{Calendar, LazyHeap, ParticleMinima};
 use softgran::scene::Scene;
 use softgran::system::System;
@@ -144,41 +144,6 @@ fn run_collisions<C: Calendar>(engine: &mut EventEngine<C>, collisions: u64) {
     }
 }
 
-fn delta(a: &EventStatistics, b: &EventStatistics) -> EventStatistics {
-    EventStatistics {
-        pair_touches: b.pair_touches - a.pair_touches,
-        wall_touches: b.wall_touches - a.wall_touches,
-        piston_touches: b.piston_touches - a.piston_touches,
-        cell_crossings: b.cell_crossings - a.cell_crossings,
-        shell_exits: b.shell_exits - a.shell_exits,
-        substeps: b.substeps - a.substeps,
-        clusters_formed: b.clusters_formed - a.clusters_formed,
-        cluster_merges: b.cluster_merges - a.cluster_merges,
-        largest_cluster: b.largest_cluster,
-        rejected: b.rejected - a.rejected,
-        handed_back: b.handed_back - a.handed_back,
-        longest_same_time_run: b.longest_same_time_run,
-        rebases: b.rebases - a.rebases,
-        predictions: b.predictions - a.predictions,
-        pair_checks: b.pair_checks - a.pair_checks,
-        quiet_clusters: b.quiet_clusters - a.quiet_clusters,
-        quiet_steps: b.quiet_steps - a.quiet_steps,
-        quiet_many: b.quiet_many - a.quiet_many,
-        quiet_woken: b.quiet_woken - a.quiet_woken,
-        exact_contacts: b.exact_contacts - a.exact_contacts,
-        exact_demoted: b.exact_demoted - a.exact_demoted,
-        exact_near_certified: b.exact_near_certified - a.exact_near_certified,
-        exact_beside_cluster: b.exact_beside_cluster - a.exact_beside_cluster,
-        exact_refused_cluster: b.exact_refused_cluster - a.exact_refused_cluster,
-        exact_refused_margin: b.exact_refused_margin - a.exact_refused_margin,
-        exact_refused_crowded: b.exact_refused_crowded - a.exact_refused_crowded,
-        exact_refused_window: b.exact_refused_window - a.exact_refused_window,
-        exact_refused_wall: b.exact_refused_wall - a.exact_refused_wall,
-        exact_refused_path: b.exact_refused_path - a.exact_refused_path,
-        loop_seconds: b.loop_seconds - a.loop_seconds,
-    }
-}
-
 /// One calendar on one scene: prints a row, returns collisions/s.
 fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measure: u64) -> f64 {
     let n = system.len();
@@ -193,7 +158,7 @@ fn hard_row<C: Calendar>(name: &str, system: &System, nu: f64, melt: u64, measur
     let s0 = engine.statistics().clone();
     let stale0 = engine.stale_dropped();
     let (wall, cpu) = timed_collisions(&mut engine, measure * n as u64 / 2);
-    let d = delta(&s0, engine.statistics());
+    let d = engine.statistics().since(&s0);
     let stale = engine.stale_dropped() - stale0;
     let heap_peak = softgran::alloc_stats::peak_since(heap_before);
     let hwm = status_bytes("VmHWM:");
@@ -372,7 +337,7 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         }
         let wall = start.elapsed().as_secs_f64();
         let cpu = (on_cpu_ns() - cpu0) as f64 * 1e-9;
-        let d = delta(&s0, engine.statistics());
+        let d = engine.statistics().since(&s0);
         let per_particle_tf = wall / (n as f64 * span);
         let name = match model {
             ContactModel::Hard => "hard",

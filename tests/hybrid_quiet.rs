@@ -55,7 +55,10 @@ fn quiet_pairs_change_nothing_but_the_cost() {
         };
         let (quiet, contacts_q, stats_q) = run(true, &gas);
         let (plain, contacts_p, stats_p) = run(false, &gas);
-        let (predictions_q, predictions_p) = (stats_q.pair_checks, stats_p.pair_checks);
+        // Pairs visited (checked, or skipped by a near-miss table, which
+        // also serves the run without quiet pairs).
+        let visited = |s: &EventStatistics| s.pair_checks + s.pair_checks_skipped;
+        let (predictions_q, predictions_p) = (visited(&stats_q), visited(&stats_p));
         let many = stats_q.quiet_many;
         // Clusters of several contacts went quiet too (the energy-bound
         // margin of `try_quiet_many`), so the identity covers them (not at

@@ -465,9 +465,11 @@ impl<C: Calendar> EventEngine<C> {
             if excess > 0.0 {
                 let dv = contact.kick_force * (0.5 * excess * inverse_mass);
                 self.particles[contact.a as usize].vel -= dv;
+                self.note_speed_of(contact.a);
                 match contact.partner {
                     Partner::Particle(b) => {
                         self.particles[b as usize].vel += dv;
+                        self.note_speed_of(b);
                         self.virial -= contact.kick_virial * 0.5 * excess;
                     }
                     // The inverse of the wall bookkeeping of `step_cluster`.
@@ -647,9 +649,11 @@ impl<C: Calendar> EventEngine<C> {
             let weight = 0.5 * ((t - contact.last_kick) + dt);
             let dv = scratch.force[index] * (weight / mass);
             self.particles[contact.a as usize].vel += dv;
+            self.note_speed_of(contact.a);
             match contact.partner {
                 Partner::Particle(b) => {
                     self.particles[b as usize].vel -= dv;
+                    self.note_speed_of(b);
                     self.virial += scratch.virial[index] * weight;
                 }
                 Partner::Wall(w) => {
@@ -926,6 +930,13 @@ impl<C: Calendar> EventEngine<C> {
             if self.quiet_scan(m, slot, t, until, margin, own_wall, Some(&mut watch))? {
                 return Ok(false);
             }
+        }
+        // The members' true velocities stay within margin / (until − t) of
+        // their current ones for the whole window, planned steps included.
+        let deviation = margin / (until - t);
+        for &m in members {
+            let v = &self.particles[m as usize].vel;
+            self.note_speed(v.norm() + deviation);
         }
         let cluster = self.clusters[slot as usize].as_mut().expect("installed");
         cluster.quiet_until = until;
@@ -1440,6 +1451,14 @@ impl<C: Calendar> EventEngine<C> {
                 }
             }
             vel_a = new_a;
+            if self.audit {
+                let fastest = new_a.norm().max(if pair { new_b.norm() } else { 0.0 });
+                assert!(
+                    fastest <= self.speed_bound(),
+                    "audit: a quiet plan's sub-step moves at {fastest:e} m/s, above the speed bound {:e} m/s",
+                    self.speed_bound()
+                );
+            }
             match contact.partner {
                 Partner::Particle(_) => {
                     vel_b = new_b;
@@ -1508,6 +1527,7 @@ impl<C: Calendar> EventEngine<C> {
             self.particles[m].pos = s.pos[k];
             self.particles[m].vel = s.vel[k];
             self.particles[m].time = s.time[k];
+            self.note_speed_of(m as u32);
             self.calendar.invalidate(m as u32);
         }
         let steps = u64::from(steps);

@@ -130,7 +130,7 @@ pub enum ContactModel {
 }
 
 /// Counters and timers of a run (written into `summary.json`).
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct EventStatistics {
     /// Pair touches processed (collisions in hard mode, contact openings in hybrid).
     pub pair_touches: u64,
@@ -202,11 +202,55 @@ pub struct EventStatistics {
     pub predictions: u64,
     /// Pair predictions computed (stored or not).
     pub pair_checks: u64,
+    /// Pair predictions a cluster member's drift skipped because the pair
+    /// provably stays apart until the drift's end (`EventEngine::predict_all`,
+    /// the near-miss table and the speed bound).
+    pub pair_checks_skipped: u64,
     /// Seconds spent in the event loop \[s].
     pub loop_seconds: f64,
 }
 
 impl EventStatistics {
+    /// The counts since `earlier` (a copy of these statistics taken before):
+    /// every counter minus its earlier value, the maxima (largest cluster,
+    /// longest same-time run) as they are now.
+    pub fn since(&self, earlier: &Self) -> Self {
+        let d = |b: u64, a: u64| b.saturating_sub(a);
+        Self {
+            pair_touches: d(self.pair_touches, earlier.pair_touches),
+            wall_touches: d(self.wall_touches, earlier.wall_touches),
+            piston_touches: d(self.piston_touches, earlier.piston_touches),
+            cell_crossings: d(self.cell_crossings, earlier.cell_crossings),
+            shell_exits: d(self.shell_exits, earlier.shell_exits),
+            substeps: d(self.substeps, earlier.substeps),
+            clusters_formed: d(self.clusters_formed, earlier.clusters_formed),
+            cluster_merges: d(self.cluster_merges, earlier.cluster_merges),
+            quiet_clusters: d(self.quiet_clusters, earlier.quiet_clusters),
+            quiet_steps: d(self.quiet_steps, earlier.quiet_steps),
+            quiet_many: d(self.quiet_many, earlier.quiet_many),
+            quiet_woken: d(self.quiet_woken, earlier.quiet_woken),
+            exact_contacts: d(self.exact_contacts, earlier.exact_contacts),
+            exact_demoted: d(self.exact_demoted, earlier.exact_demoted),
+            exact_near_certified: d(self.exact_near_certified, earlier.exact_near_certified),
+            exact_beside_cluster: d(self.exact_beside_cluster, earlier.exact_beside_cluster),
+            exact_refused_cluster: d(self.exact_refused_cluster, earlier.exact_refused_cluster),
+            exact_refused_margin: d(self.exact_refused_margin, earlier.exact_refused_margin),
+            exact_refused_crowded: d(self.exact_refused_crowded, earlier.exact_refused_crowded),
+            exact_refused_window: d(self.exact_refused_window, earlier.exact_refused_window),
+            exact_refused_wall: d(self.exact_refused_wall, earlier.exact_refused_wall),
+            exact_refused_path: d(self.exact_refused_path, earlier.exact_refused_path),
+            largest_cluster: self.largest_cluster,
+            rejected: d(self.rejected, earlier.rejected),
+            handed_back: d(self.handed_back, earlier.handed_back),
+            longest_same_time_run: self.longest_same_time_run,
+            rebases: d(self.rebases, earlier.rebases),
+            predictions: d(self.predictions, earlier.predictions),
+            pair_checks: d(self.pair_checks, earlier.pair_checks),
+            pair_checks_skipped: d(self.pair_checks_skipped, earlier.pair_checks_skipped),
+            loop_seconds: self.loop_seconds - earlier.loop_seconds,
+        }
+    }
+
     /// All processed events.
     pub fn events(&self) -> u64 {
         self.pair_touches
@@ -338,6 +382,39 @@ pub(crate) struct ParticleState {
     pub time: f64,
 }
 
+/// Slots of a particle's near-miss table (direct-mapped by partner id) [–].
+const NEAR_MISS_SLOTS: usize = 32;
+
+/// One entry of a particle's near-miss table (hybrid): at the table's
+/// time s [s] the true distance of the particle and `partner`, minus the
+/// touch distance, was at least `gap` [m]. No particle is faster than the
+/// engine's speed bound V at any time (`EventEngine::note_speed`), so the
+/// two stay apart at least until s + gap / (2 V), whatever either does in
+/// between. An entry measured later, at t with gap g, is stored as
+/// g + 2 V (t − s), which gives the same limit (and a safe one for any
+/// later, larger V).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NearMiss {
+    partner: u32,
+    /// Rounded down [m].
+    gap: f32,
+}
+
+impl NearMiss {
+    const EMPTY: Self = Self {
+        partner: NONE,
+        gap: 0.0,
+    };
+}
+
+/// A particle's near-miss table: its time s (local) [s] and its entries,
+/// direct-mapped by partner id (four cache lines).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NearMisses {
+    since: f64,
+    entries: [NearMiss; NEAR_MISS_SLOTS],
+}
+
 /// The event-driven engine. `C` is the calendar design.
 pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) constants: MaterialConstants,
@@ -437,6 +514,19 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     pub(crate) free_windows: Vec<u32>,
     /// Window slot of each particle (`NONE`: not in one).
     pub(crate) window_of: Vec<u32>,
+    /// Hybrid: an upper bound on every particle's speed at every time since
+    /// the start, free or in contact, kept by [`Self::note_speed`] at every
+    /// write of a velocity and at every quiet or exact window (whose true
+    /// speeds are not all written) [m/s], and its square [m²/s²].
+    speed_bound: f64,
+    speed_bound_squared: f64,
+    /// Hybrid, boxes with one image per pair: each particle's near-miss
+    /// table (empty otherwise), read by a cluster member's drift
+    /// predictions ([`Self::predict_all`]).
+    near_misses: Vec<NearMisses>,
+    /// Tests: check the speed bound's invariant as the run goes
+    /// ([`Self::set_audit`]).
+    pub(crate) audit: bool,
 }
 
 /// How hard mode finds and stores its events. Speed only: every scheme
@@ -596,7 +686,14 @@ impl<C: Calendar> EventEngine<C> {
             windows: Vec::new(),
             free_windows: Vec::new(),
             window_of: vec![NONE; n],
+            speed_bound: 0.0,
+            speed_bound_squared: 0.0,
+            near_misses: Vec::new(),
+            audit: false,
         };
+        for i in 0..n as u32 {
+            engine.note_speed_of(i);
+        }
         if matches!(model, ContactModel::Hard) && scheme.earliest_only {
             engine.earliest_only = engine.calendar.set_owner_only(true);
             engine.touch_due = vec![f64::INFINITY; n];
@@ -608,6 +705,7 @@ impl<C: Calendar> EventEngine<C> {
         });
         engine.any_small_axis = engine.small_axes.iter().any(|&s| s);
         engine.direct_blocks = !engine.any_small_axis && engine.grid.unwrapped_blocks();
+        engine.set_near_misses(true);
         for i in 0..n as u32 {
             engine.predict_all(i, f64::INFINITY)?;
         }
@@ -619,10 +717,6 @@ impl<C: Calendar> EventEngine<C> {
         self.particles.len()
     }
 
-    /// Allows or forbids quiet isolated pairs (`cluster::try_quiet`). Quiet
-    /// pairs only skip predictions that cannot find anything, so both
-    /// settings give the same trajectory bit for bit (tested); false exists
-    /// for that test and for measuring the saving.
     /// Takes isolated binary contacts by their exact outcome (hybrid mode;
     /// `engine::exact`) instead of resolving them in sub-steps. Contacts
     /// with a third body in reach, walls, and clusters stay resolved.
@@ -640,6 +734,10 @@ impl<C: Calendar> EventEngine<C> {
         Ok(())
     }
 
+    /// Allows or forbids quiet isolated pairs (`cluster::try_quiet`). Quiet
+    /// pairs only skip predictions that cannot find anything, so both
+    /// settings give the same trajectory bit for bit (tested); false exists
+    /// for that test and for measuring the saving.
     pub fn set_quiet_pairs(&mut self, allowed: bool) {
         self.quiet_pairs = allowed;
     }
@@ -654,6 +752,76 @@ impl<C: Calendar> EventEngine<C> {
     /// (and may demote the window) only at a stepped drift.
     pub fn set_quiet_plans(&mut self, allowed: bool) {
         self.quiet_plans = allowed;
+    }
+
+    /// Allows or forbids the near-miss tables (hybrid mode, boxes with one
+    /// image per pair; on by default): a cluster member's drift skips the
+    /// neighbours its table shows out of reach until the drift's end
+    /// (`NearMiss`). They only skip predictions that cannot find
+    /// anything, so both settings give the same trajectory bit for bit
+    /// (tested); false exists for that test and for measuring the saving.
+    /// Switching them on starts with empty tables.
+    pub fn set_near_misses(&mut self, allowed: bool) {
+        let usable = matches!(self.model, ContactModel::Hybrid { .. }) && !self.any_small_axis;
+        self.near_misses = if allowed && usable {
+            let empty = NearMisses {
+                since: self.now,
+                entries: [NearMiss::EMPTY; NEAR_MISS_SLOTS],
+            };
+            vec![empty; self.len()]
+        } else {
+            Vec::new()
+        };
+    }
+
+    /// Checks, as the run goes, what the near-miss tables rely on (slow; for
+    /// tests): after every event no stored velocity is above the speed
+    /// bound, nor is any velocity of a quiet plan's sub-steps or of an
+    /// exact contact's orbit (sampled); every pair a table skips has no
+    /// touch on the current lines before the drift's end and is at least
+    /// as far apart as its entry promises. A violation ends the run with
+    /// [`Error::Internal`] (a quiet plan's, which is computed without
+    /// access to errors, panics).
+    pub fn set_audit(&mut self, on: bool) {
+        self.audit = on;
+    }
+
+    /// [`Self::set_audit`]: every stored speed within the bound.
+    fn audit_speeds(&self) -> Result<(), Error> {
+        for (k, p) in self.particles.iter().enumerate() {
+            let squared = p.vel.dot(&p.vel);
+            if squared > self.speed_bound_squared {
+                return Err(Error::Internal(format!(
+                    "audit: particle {k} moves at {:e} m/s, above the speed bound {:e} m/s",
+                    squared.sqrt(),
+                    self.speed_bound
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::set_audit`]: `i` (state at now) skipped `j` until `limit` on
+    /// a promised gap of at least `promised` [m] now.
+    fn audit_skip(&self, i: u32, j: u32, limit: f64, promised: f64) -> Result<(), Error> {
+        let gap = self.free_gap(i, j);
+        let own = self.particles[i as usize];
+        let delay = self.free_delay::<true>(&own, j);
+        if gap.is_nan() || gap < promised || self.now + delay <= limit {
+            return Err(Error::Internal(format!(
+                "audit: near-miss skip of {i} and {j} at t = {:e} s: gap {gap:e} m against \
+                 {promised:e} m promised, touch after {delay:e} s, drift {:e} s",
+                self.time(),
+                limit - self.now
+            )));
+        }
+        Ok(())
+    }
+
+    /// The engine's bound on every particle's speed at every time so far,
+    /// free or in contact (hybrid: what the near-miss tables rely on) [m/s].
+    pub fn speed_bound(&self) -> f64 {
+        self.speed_bound
     }
 
     /// Whether there are no particles.
@@ -722,6 +890,9 @@ impl<C: Calendar> EventEngine<C> {
         for p in &mut self.particles {
             p.vel = mean + (p.vel - mean) * factor;
         }
+        for i in 0..self.len() as u32 {
+            self.note_speed_of(i);
+        }
         for cluster in self.clusters.iter_mut().flatten() {
             cluster.quiet_until = f64::NEG_INFINITY;
         }
@@ -743,6 +914,30 @@ impl<C: Calendar> EventEngine<C> {
     /// Number of clusters alive now.
     pub fn live_clusters(&self) -> usize {
         self.clusters.iter().filter(|c| c.is_some()).count()
+    }
+
+    /// Raises the speed bound to `speed` [m/s] if that is above it: called
+    /// with every velocity written and with the largest speed a quiet or
+    /// exact window's true paths can reach (the near-miss table relies on
+    /// the bound, `predict_all`). NaN leaves it as it is.
+    #[inline]
+    pub(crate) fn note_speed(&mut self, speed: f64) {
+        let squared = speed * speed;
+        if squared > self.speed_bound_squared {
+            self.speed_bound_squared = squared;
+            self.speed_bound = speed;
+        }
+    }
+
+    /// [`Self::note_speed`] of particle `i`'s stored velocity.
+    #[inline]
+    pub(crate) fn note_speed_of(&mut self, i: u32) {
+        let v = &self.particles[i as usize].vel;
+        let squared = v.dot(v);
+        if squared > self.speed_bound_squared {
+            self.speed_bound_squared = squared;
+            self.speed_bound = squared.sqrt();
+        }
     }
 
     /// Position of particle `i` at local time `t` on its current line [m]:
@@ -886,15 +1081,77 @@ impl<C: Calendar> EventEngine<C> {
         let cell = self.grid.cell_of[i as usize];
         let mut found = std::mem::take(&mut self.scratch.neighbours);
         found.clear();
-        self.grid.for_each_in_block(cell, |j| found.push(j));
+        // A drift's predictions (finite limit, state at now) pass over the
+        // neighbours that provably stay apart until the limit (see
+        // `NearMiss`) and whose prediction could change nothing else
+        // ([`Self::plain_neighbour`]): they could push nothing.
+        let table = limit < f64::INFINITY
+            && !self.near_misses.is_empty()
+            && self.particles[i as usize].time == self.now;
+        let own_cluster = self.member_of[i as usize];
+        let approach = 2.0 * self.speed_bound * (1.0 + 1e-9);
+        let mut skipped = 0u64;
+        if table {
+            let row = &self.near_misses[i as usize];
+            let need = approach * (limit - row.since);
+            let mut audited = Ok(());
+            self.grid.for_each_in_block(cell, |j| {
+                let entry = &row.entries[j as usize % NEAR_MISS_SLOTS];
+                let apart = entry.partner == j
+                    && f64::from(entry.gap) > need
+                    && self.plain_neighbour(j, own_cluster);
+                if apart {
+                    skipped += 1;
+                    if self.audit && audited.is_ok() {
+                        let promised = f64::from(entry.gap) - approach * (self.now - row.since);
+                        audited = self.audit_skip(i, j, limit, promised);
+                    }
+                } else {
+                    found.push(j);
+                }
+            });
+            if audited.is_err() {
+                self.scratch.neighbours = found;
+                return audited;
+            }
+        } else {
+            self.grid.for_each_in_block(cell, |j| found.push(j));
+        }
         for &j in &found {
             prefetch(&self.particles[j as usize]);
         }
+        let now = self.now;
         for &j in &found {
-            if j != i {
-                self.predict_pair(i, j, limit)?;
+            if j == i {
+                continue;
             }
+            if table && self.plain_neighbour(j, own_cluster) {
+                // Far enough to stay apart until the limit: noted, not
+                // predicted. A table whose time lies more than a diameter
+                // of travel back starts again now (so that the stored
+                // values stay of the order of the gaps).
+                let gap = self.free_gap(i, j);
+                if gap > approach * (limit - now) {
+                    let sigma = self.sigma;
+                    let row = &mut self.near_misses[i as usize];
+                    let mut back = approach * (now - row.since);
+                    if back.is_nan() || back > sigma {
+                        row.since = now;
+                        row.entries = [NearMiss::EMPTY; NEAR_MISS_SLOTS];
+                        back = 0.0;
+                    }
+                    row.entries[j as usize % NEAR_MISS_SLOTS] = NearMiss {
+                        partner: j,
+                        // Rounded down: below by at least 1e-6 of it.
+                        gap: ((gap + back) * (1.0 - 1e-6)) as f32,
+                    };
+                    skipped += 1;
+                    continue;
+                }
+            }
+            self.predict_pair(i, j, limit)?;
         }
+        self.stats.pair_checks_skipped += skipped;
         self.scratch.neighbours = found;
         self.predict_walls(i, limit)?;
         if self.member_of[i as usize] == NONE {
@@ -1208,6 +1465,38 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
+    /// Whether `j`'s stored line is its true path now and a prediction of a
+    /// member of cluster `own` against it could do nothing but push a
+    /// touch: `j` outside exact windows, and free, in cluster `own`
+    /// (stepped now), or in a cluster that is neither quiet (no wake-up to
+    /// decide) nor integrated ahead (nothing to materialize).
+    #[inline]
+    fn plain_neighbour(&self, j: u32, own: u32) -> bool {
+        if self.window_of[j as usize] != NONE {
+            return false;
+        }
+        let c = self.member_of[j as usize];
+        c == NONE
+            || c == own
+            || self.clusters[c as usize]
+                .as_ref()
+                .is_some_and(|k| k.plan.is_none() && k.quiet_until <= self.now)
+    }
+
+    /// How far the true distance of `i` (state at now) from `j` (see
+    /// [`Self::plain_neighbour`]) exceeds the touch distance
+    /// now [m], less 1e-9 of it for the round-off of the distance (negative
+    /// if they overlap; NaN for non-finite states). Boxes with one image per
+    /// pair.
+    #[inline]
+    fn free_gap(&self, i: u32, j: u32) -> f64 {
+        let own = &self.particles[i as usize];
+        let other = &self.particles[j as usize];
+        let rj = other.pos + other.vel * (self.now - other.time);
+        let d = self.nearest_image(rj - own.pos);
+        d.norm() - self.sigma * (1.0 + 1e-9)
+    }
+
     /// Delay [s] until the lines at minimum-imaged separation `d` [m] and
     /// relative velocity `v` [m/s] touch, over the images that can
     /// ([`Self::for_each_image`]); ∞ if never.
@@ -1500,6 +1789,9 @@ impl<C: Calendar> EventEngine<C> {
                     let event = self.calendar.pop().expect("peeked event");
                     self.prefetch_next();
                     self.process(event)?;
+                    if self.audit {
+                        self.audit_speeds()?;
+                    }
                 }
                 _ => break,
             }
@@ -1541,6 +1833,9 @@ impl<C: Calendar> EventEngine<C> {
             };
             self.prefetch_next();
             self.process(event)?;
+            if self.audit {
+                self.audit_speeds()?;
+            }
             if self.lazy_pending > 0 && self.events_since_rebase + self.lazy_pending >= threshold {
                 self.cancel_all_plans()?;
             }
@@ -1788,6 +2083,8 @@ impl<C: Calendar> EventEngine<C> {
                 let dv = d * (approach / d.norm_squared());
                 self.particles[i as usize].vel += dv;
                 self.particles[j as usize].vel -= dv;
+                self.note_speed_of(i);
+                self.note_speed_of(j);
                 // r₁₂·Δp₂ = −m (r₁₂·v₁₂) > 0.
                 self.virial -= self.constants.mass * approach;
                 self.records.push(ContactRecord {
@@ -1892,6 +2189,7 @@ impl<C: Calendar> EventEngine<C> {
                 let new = wall_speed - v;
                 let dv = new + wall_speed - self.particles[k].vel[axis];
                 self.particles[k].vel[axis] += dv;
+                self.note_speed_of(k as u32);
                 self.wall_impulse[usize::from(wall)] -= self.constants.mass * dv;
                 self.records.push(ContactRecord {
                     start: self.time(),
@@ -1966,6 +2264,9 @@ impl<C: Calendar> EventEngine<C> {
             .map_err(|e| Error::Internal(format!("re-basing the calendar failed: {e}")))?;
         for p in &mut self.particles {
             p.time -= offset;
+        }
+        for table in &mut self.near_misses {
+            table.since -= offset;
         }
         for t in &mut self.touch_due {
             *t -= offset;
@@ -2137,6 +2438,36 @@ mod tests {
     use crate::derived::Derived;
     use crate::event::ParticleMinima;
     use crate::scene::Scene;
+
+    /// `since` subtracts every counter (each field of the statistics set to
+    /// a different count, through their serialised form so that a field
+    /// added later is covered too) and keeps the two maxima as they are.
+    #[test]
+    fn statistics_since_subtracts_every_counter() {
+        let fields = |s: &EventStatistics| match serde_json::to_value(s).unwrap() {
+            serde_json::Value::Object(m) => m,
+            _ => unreachable!(),
+        };
+        let mut earlier = fields(&EventStatistics::default());
+        let mut later = earlier.clone();
+        for (k, (key, value)) in earlier.iter_mut().enumerate() {
+            *value = serde_json::json!(k + 1);
+            later[key] = serde_json::json!(3 * k + 10);
+        }
+        let earlier: EventStatistics =
+            serde_json::from_value(serde_json::Value::Object(earlier)).unwrap();
+        let later_stats: EventStatistics =
+            serde_json::from_value(serde_json::Value::Object(later.clone())).unwrap();
+        let d = fields(&later_stats.since(&earlier));
+        for (k, (key, value)) in d.iter().enumerate() {
+            let want = if key == "largest_cluster" || key == "longest_same_time_run" {
+                later[key].as_f64().unwrap()
+            } else {
+                (2 * k + 9) as f64
+            };
+            assert_eq!(value.as_f64().unwrap(), want, "{key}");
+        }
+    }
 
     /// The hybrid's drift margin: four contact travels at the rms relative
     /// speed, clamped to [0.01, 0.1] × 2R, the piston speed counted twice.

@@ -270,7 +270,12 @@ impl<C: Calendar> EventEngine<C> {
             self.scratch.touches = touches;
             return Ok(false);
         }
-        // Commit: both members on their post-contact lines.
+        // Commit: both members on their post-contact lines. In the window a
+        // member moves at R' ∓ r'/2 with |r'| ≤ |v₁₂| (a repulsive force).
+        self.note_speed(centre.norm() + 0.5 * v.norm());
+        if self.audit {
+            self.audit_orbit(&orbit, d, v, &centre)?;
+        }
         self.restart(i, line_i, wi);
         self.restart(j, line_j, wj);
         let slot = match self.free_windows.pop() {
@@ -748,6 +753,27 @@ impl<C: Calendar> EventEngine<C> {
         Ok(())
     }
 
+    /// [`EventEngine::set_audit`]: the members' velocities along the orbit
+    /// of a contact (relative state `d`, `v` at the touch, centre-of-mass
+    /// velocity `centre`), sampled, within the speed bound.
+    fn audit_orbit(&self, orbit: &Orbit, d: &Vec3, v: &Vec3, centre: &Vec3) -> Result<(), Error> {
+        let Some(s) = self.scatterer.as_ref() else {
+            return Ok(());
+        };
+        for k in 0..=32 {
+            let point = s.state_at(orbit, d, v, orbit.duration * f64::from(k) / 32.0);
+            let half = point.velocity * 0.5;
+            let fastest = (centre - half).norm().max((centre + half).norm());
+            if fastest > self.speed_bound() {
+                return Err(Error::Internal(format!(
+                    "audit: an exact contact's member moves at {fastest:e} m/s, above the speed bound {:e} m/s",
+                    self.speed_bound()
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The relative state of window `w`'s contact at now.
     pub(crate) fn window_point(&self, w: &Window) -> Option<OrbitPoint> {
         let s = self.scatterer.as_ref()?;
@@ -761,6 +787,7 @@ impl<C: Calendar> EventEngine<C> {
         p.pos = pos;
         p.vel = vel;
         p.time = self.now;
+        self.note_speed_of(m);
         self.rebin(m);
         self.calendar.invalidate(m);
     }

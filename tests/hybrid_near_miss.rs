@@ -1,0 +1,176 @@
+//! Near-miss tables (`EventEngine::set_near_misses`): a cluster member's
+//! drift skips the neighbours that provably stay apart until the drift's
+//! end, by the engine's bound on every particle's speed. They only skip
+//! predictions that cannot find anything, so the trajectory with and
+//! without them is the same bit for bit; and the speed bound is never
+//! below a speed the engine has written, planned or taken exactly
+//! (`EventEngine::set_audit`).
+
+use softgran::derived::Derived;
+use softgran::engine::{ContactModel, EventEngine};
+use softgran::scene::Scene;
+
+/// What a run exposes, for comparing two runs.
+struct Outcome {
+    bits: Vec<u64>,
+    records: Vec<softgran::engine::ContactRecord>,
+    pair_touches: u64,
+    substeps: u64,
+    skipped: u64,
+    checks: u64,
+}
+
+/// A run in pieces (with a temperature rescale and a stretch of
+/// `run_pair_touches`, whose re-basing is checked after every event), the
+/// speed bound checked against every velocity at each piece's end.
+fn run(text: &str, near_misses: bool, case: &Case) -> Outcome {
+    let Case {
+        exact,
+        quiet,
+        substeps,
+        free_times,
+        ..
+    } = *case;
+    let scene = Scene::from_toml_str(text, "near_miss.toml", &[]).unwrap();
+    let d = Derived::new(&scene);
+    let system = softgran::init::initial_state(&scene, &d, "near_miss.toml").unwrap();
+    let mut engine: EventEngine =
+        EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
+    engine.set_near_misses(near_misses);
+    engine.set_exact_pairs(exact).unwrap();
+    engine.set_quiet_pairs(quiet);
+    // Every skip, every stored speed, every quiet sub-step and every exact
+    // orbit checked against the bound as the run goes.
+    engine.set_audit(true);
+    let t_f = d.mean_free_time;
+    let mut records = Vec::new();
+    let pieces = 40;
+    let check_bound = |engine: &EventEngine| {
+        let s = engine.snapshot();
+        let fastest = s.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        assert!(
+            engine.speed_bound() >= fastest,
+            "speed bound {} below a speed {fastest}",
+            engine.speed_bound()
+        );
+    };
+    for k in 1..=pieces {
+        engine
+            .run_until(free_times * t_f * k as f64 / pieces as f64)
+            .unwrap();
+        records.extend(engine.take_records());
+        check_bound(&engine);
+        if k == pieces / 2 {
+            let t = engine.snapshot().temperature();
+            engine.rescale_temperature(1.02 * t).unwrap();
+            check_bound(&engine);
+        }
+    }
+    engine.run_pair_touches(engine.len() as u64).unwrap();
+    records.extend(engine.take_records());
+    check_bound(&engine);
+    let s = engine.snapshot();
+    let stats = engine.statistics();
+    Outcome {
+        bits: s
+            .positions
+            .iter()
+            .chain(&s.velocities)
+            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .collect(),
+        records,
+        pair_touches: stats.pair_touches,
+        substeps: stats.substeps,
+        skipped: stats.pair_checks_skipped,
+        checks: stats.pair_checks,
+    }
+}
+
+/// A scene and how to run it.
+struct Case {
+    text: String,
+    exact: bool,
+    quiet: bool,
+    substeps: u32,
+    free_times: f64,
+}
+
+fn assert_same(a: &Outcome, b: &Outcome, what: &str) {
+    assert!(a.records.len() > 300, "{what}: {}", a.records.len());
+    assert_eq!(a.pair_touches, b.pair_touches, "{what}");
+    assert_eq!(a.substeps, b.substeps, "{what}");
+    assert_eq!(a.records.len(), b.records.len(), "{what}");
+    if let Some(k) = (0..a.records.len()).find(|&k| a.records[k] != b.records[k]) {
+        panic!(
+            "{what}: record {k} of {} differs: {:?} vs {:?}",
+            a.records.len(),
+            a.records[k],
+            b.records[k]
+        );
+    }
+    assert!(a.bits == b.bits, "{what}: trajectories differ");
+}
+
+/// Soft, dense gases (large clusters stepped drift by drift, where the
+/// tables pay), with resolved and with exact binary contacts, a walled
+/// box and a piston: the same bits, records and counts with and without
+/// the tables, and the tables do skip most of the pair checks they see.
+#[test]
+fn near_misses_change_nothing_but_the_cost() {
+    let periodic = |n: usize, nu: f64, t_star: f64, seed: u64| {
+        format!(
+            "version = 1\n[box]\nn_particles = {n}\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = {seed}"
+        )
+    };
+    let walled = "version = 1\n[box]\nn_particles = 500\nvolume_fraction = 0.3\nboundary = [\"walls\", \"periodic\", \"walls\"]\n[initial]\ntemperature_star = 1e-4\nseed = 9".to_string();
+    let piston = "version = 1\n[material]\nradius = 0.5e-3\ndensity = 2500.0\nyoungs_modulus = 1.0e9\npoisson_ratio = 0.3\n[box]\nn_particles = 300\nlengths = [0.006, 0.006, 0.060]\nboundary = [\"periodic\", \"periodic\", \"walls\"]\n[piston]\naxis = \"z\"\nspeed = 0.05\n[initial]\ntemperature_star = 1e-4\nseed = 3".to_string();
+    // A strong shock: the piston keeps making particles faster than any
+    // before them (new maxima of the bound from wall kicks and from
+    // exact contacts between shocked particles).
+    let shock = piston
+        .replace("speed = 0.05", "speed = 0.5")
+        .replace("temperature_star = 1e-4", "temperature_star = 1e-6");
+    let case = |text: &str, exact, quiet, substeps, free_times| Case {
+        text: text.to_string(),
+        exact,
+        quiet,
+        substeps,
+        free_times,
+    };
+    let cases = [
+        case(&periodic(600, 0.3, 1e-4, 5), false, true, 20, 4.0),
+        case(&periodic(600, 0.35, 1e-3, 6), false, true, 10, 3.0),
+        case(&periodic(600, 0.3, 1e-6, 7), true, true, 30, 6.0),
+        case(&periodic(600, 0.2, 1e-5, 8), true, true, 50, 6.0),
+        // Without quiet windows every contact is kicked drift by drift, and
+        // its kicks alone raise the bound when a collision makes a particle
+        // faster than any before it.
+        case(&periodic(600, 0.2, 1e-5, 10), false, false, 20, 6.0),
+        case(&walled, false, true, 20, 4.0),
+        case(&piston, true, true, 20, 4.0),
+        case(&shock, true, true, 20, 4.0),
+    ];
+    for c in &cases {
+        let what = format!(
+            "{} (exact {}, quiet {}, n_sub {})",
+            c.text, c.exact, c.quiet, c.substeps
+        );
+        let with = run(&c.text, true, c);
+        let without = run(&c.text, false, c);
+        assert_same(&with, &without, &what);
+        assert_eq!(without.skipped, 0, "{what}");
+        // Every pair a drift visits is either checked or skipped, and the
+        // two runs visit the same pairs.
+        assert_eq!(with.checks + with.skipped, without.checks, "{what}");
+        eprintln!(
+            "{what}: {} of {} pair checks skipped",
+            with.skipped, without.checks
+        );
+        assert!(
+            with.skipped > without.checks / 10,
+            "{what}: only {} of {} pair checks skipped",
+            with.skipped,
+            without.checks
+        );
+    }
+}
