@@ -15,7 +15,13 @@
 //!
 //! Default: T* ∈ {1e-8, 1e-6, 1e-4, 1e-2} × ν ∈ {0.1, 0.3}, N = 1000, 10
 //! measured free times (about 5 minutes). `--quick`: ν = 0.1, T* = 1e-6 only,
-//! three knobs per mode (under a minute).
+//! three knobs per mode (under a minute). `--points 0.3:1e-4,...` runs
+//! chosen states. The runs of a state alternate between the modes (DEM n,
+//! hybrid n_sub, next DEM n, ...), and `--repeats K` runs that sequence K
+//! times and takes each point's median cost: the machine's speed drifts
+//! within minutes, and one sequential pass measures the drift as much as the
+//! codes. The repeats must agree on every observable (same seed), or the run
+//! stops.
 
 use std::path::PathBuf;
 
@@ -30,9 +36,29 @@ struct Args {
     /// One state point, three knobs per mode.
     #[arg(long)]
     quick: bool,
+    /// State points `nu:T*`, comma-separated (instead of the default sweep).
+    #[arg(long, value_delimiter = ',', value_parser = parse_point)]
+    points: Vec<(f64, f64)>,
+    /// Runs of every (mode, knob) point, alternated; the cost is their median.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=20))]
+    repeats: u32,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "results/speed_vs_error")]
     out: PathBuf,
+}
+
+/// `nu:T*` → (ν, T*), both finite and positive.
+fn parse_point(text: &str) -> Result<(f64, f64), String> {
+    let (nu, t) = text
+        .split_once(':')
+        .ok_or_else(|| format!("{text:?}: expected nu:T*, e.g. 0.3:1e-4"))?;
+    let number = |x: &str, what: &str| -> Result<f64, String> {
+        match x.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+            _ => Err(format!("{text:?}: {what} {x:?} is not a positive number")),
+        }
+    };
+    Ok((number(nu, "nu")?, number(t, "T*")?))
 }
 
 fn fail(e: softgran::Error) -> ! {
@@ -60,7 +86,10 @@ fn main() {
             10.0,
         )
     };
-    let (states, dem_knobs, hybrid_knobs, free_times) = plan;
+    let (mut states, dem_knobs, hybrid_knobs, free_times) = plan;
+    if !args.points.is_empty() {
+        states = args.points.clone();
+    }
     let mut rows: Vec<Vec<f64>> = Vec::new();
     println!(
         "{:>5} {:>8} {:>7} {:>5} {:>12} {:>10} {:>10} {:>10} {:>11} {:>16} {:>16}",
@@ -86,19 +115,53 @@ fn main() {
         ];
         let scene = Scene::from_toml_str("version = 1", "<speed_vs_error>", &overrides)
             .unwrap_or_else(|e| fail(e.into()));
-        let mut dem: Vec<ModeRun> = Vec::new();
-        let mut hybrid: Vec<ModeRun> = Vec::new();
-        for &n in &dem_knobs {
-            // DEM at very small dt is slow at low T*: skip what would take minutes.
+        // DEM at very small dt is slow at low T*: skip what would take minutes.
+        let dem_jobs = dem_knobs.iter().copied().filter(|&n| {
             let steps_per_tf =
                 f64::from(n) / softgran::theory::contact_time::ratios(nu, t_star).exact_constant;
-            if steps_per_tf * free_times * 1000.0 > 4e9 {
-                continue;
-            }
-            dem.push(run_mode(&scene, Mode::Dem, n).unwrap_or_else(|e| fail(e)));
+            steps_per_tf * free_times * 1000.0 <= 4e9
+        });
+        let dem_jobs: Vec<(Mode, u32)> = dem_jobs.map(|n| (Mode::Dem, n)).collect();
+        let hybrid_jobs: Vec<(Mode, u32)> =
+            hybrid_knobs.iter().map(|&n| (Mode::Hybrid, n)).collect();
+        let mut jobs = Vec::new();
+        for k in 0..dem_jobs.len().max(hybrid_jobs.len()) {
+            jobs.extend(dem_jobs.get(k));
+            jobs.extend(hybrid_jobs.get(k));
         }
-        for &n in &hybrid_knobs {
-            hybrid.push(run_mode(&scene, Mode::Hybrid, n).unwrap_or_else(|e| fail(e)));
+        let mut runs: Vec<Vec<ModeRun>> = vec![Vec::new(); jobs.len()];
+        for _ in 0..args.repeats {
+            for (k, &(mode, n)) in jobs.iter().enumerate() {
+                runs[k].push(run_mode(&scene, mode, n).unwrap_or_else(|e| fail(e)));
+            }
+        }
+        let (mut dem, mut hybrid): (Vec<ModeRun>, Vec<ModeRun>) = (Vec::new(), Vec::new());
+        for repeats in runs {
+            let mut run = repeats[0].clone();
+            let same = |r: &ModeRun| {
+                r.z.0.to_bits() == run.z.0.to_bits()
+                    && r.psi.0.to_bits() == run.psi.0.to_bits()
+                    && r.contact_time.to_bits() == run.contact_time.to_bits()
+            };
+            if !repeats.iter().all(same) {
+                fail(softgran::Error::Internal(format!(
+                    "nu {nu} T* {t_star:e} {} {}: repeated runs of one seed differ",
+                    run.mode, run.knob
+                )));
+            }
+            let mut costs: Vec<f64> = repeats.iter().map(|r| r.cost).collect();
+            costs.sort_by(f64::total_cmp);
+            let half = costs.len() / 2;
+            run.cost = if costs.len() % 2 == 1 {
+                costs[half]
+            } else {
+                0.5 * (costs[half - 1] + costs[half])
+            };
+            if run.mode == "dem" {
+                dem.push(run);
+            } else {
+                hybrid.push(run);
+            }
         }
         for r in dem.iter().chain(&hybrid) {
             let row = vec![
