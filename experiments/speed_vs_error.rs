@@ -71,7 +71,7 @@ fn main() {
     // (states, DEM knobs, hybrid knobs, measured free times)
     type Plan = (Vec<(f64, f64)>, Vec<u32>, Vec<u32>, f64);
     let plan: Plan = if args.quick {
-        (vec![(0.1, 1e-6)], vec![20, 50, 100], vec![10, 20, 50], 5.0)
+        (vec![(0.1, 1e-6)], vec![10, 20, 50], vec![10, 20, 50], 5.0)
     } else {
         let mut s = Vec::new();
         for nu in [0.1, 0.3] {
