@@ -6,16 +6,14 @@
 //! below a speed the engine has written, planned or taken exactly
 //! (`EventEngine::set_audit`).
 
-use softgran::derived::Derived;
+mod common_hybrid;
+
+use common_hybrid::SameRun;
 use softgran::engine::{ContactModel, EventEngine};
-use softgran::scene::Scene;
 
 /// What a run exposes, for comparing two runs.
 struct Outcome {
-    bits: Vec<u64>,
-    records: Vec<softgran::engine::ContactRecord>,
-    pair_touches: u64,
-    substeps: u64,
+    same: SameRun,
     skipped: u64,
     checks: u64,
 }
@@ -31,9 +29,7 @@ fn run(text: &str, near_misses: bool, case: &Case) -> Outcome {
         free_times,
         ..
     } = *case;
-    let scene = Scene::from_toml_str(text, "near_miss.toml", &[]).unwrap();
-    let d = Derived::new(&scene);
-    let system = softgran::init::initial_state(&scene, &d, "near_miss.toml").unwrap();
+    let (d, system) = common_hybrid::scene_state(text);
     let mut engine: EventEngine =
         EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
     engine.set_near_misses(near_misses);
@@ -69,18 +65,9 @@ fn run(text: &str, near_misses: bool, case: &Case) -> Outcome {
     engine.run_pair_touches(engine.len() as u64).unwrap();
     records.extend(engine.take_records());
     check_bound(&engine);
-    let s = engine.snapshot();
     let stats = engine.statistics();
     Outcome {
-        bits: s
-            .positions
-            .iter()
-            .chain(&s.velocities)
-            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-            .collect(),
-        records,
-        pair_touches: stats.pair_touches,
-        substeps: stats.substeps,
+        same: SameRun::of(&engine, records),
         skipped: stats.pair_checks_skipped,
         checks: stats.pair_checks,
     }
@@ -93,22 +80,6 @@ struct Case {
     quiet: bool,
     substeps: u32,
     free_times: f64,
-}
-
-fn assert_same(a: &Outcome, b: &Outcome, what: &str) {
-    assert!(a.records.len() > 300, "{what}: {}", a.records.len());
-    assert_eq!(a.pair_touches, b.pair_touches, "{what}");
-    assert_eq!(a.substeps, b.substeps, "{what}");
-    assert_eq!(a.records.len(), b.records.len(), "{what}");
-    if let Some(k) = (0..a.records.len()).find(|&k| a.records[k] != b.records[k]) {
-        panic!(
-            "{what}: record {k} of {} differs: {:?} vs {:?}",
-            a.records.len(),
-            a.records[k],
-            b.records[k]
-        );
-    }
-    assert!(a.bits == b.bits, "{what}: trajectories differ");
 }
 
 /// Soft, dense gases (large clusters stepped drift by drift, where the
@@ -157,7 +128,7 @@ fn near_misses_change_nothing_but_the_cost() {
         );
         let with = run(&c.text, true, c);
         let without = run(&c.text, false, c);
-        assert_same(&with, &without, &what);
+        with.same.assert_same(&without.same, 300, &what);
         assert_eq!(without.skipped, 0, "{what}");
         // Every pair a drift visits is either checked or skipped, and the
         // two runs visit the same pairs.

@@ -2,6 +2,9 @@
 //! contacts) skip only predictions that cannot find anything:
 //! the trajectory with and without them is the same bit for bit.
 
+mod common_hybrid;
+
+use common_hybrid::SameRun;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine, EventStatistics};
 use softgran::scene::Scene;
@@ -81,12 +84,9 @@ fn quiet_pairs_change_nothing_but_the_cost() {
 
 /// Everything a run exposes, for comparing two runs.
 struct Outcome {
-    bits: Vec<u64>,
-    records: Vec<softgran::engine::ContactRecord>,
+    same: SameRun,
     virial: f64,
     wall_impulse: [f64; 6],
-    pair_touches: u64,
-    substeps: u64,
 }
 
 /// A run in many short pieces (each end is a point where integrated-ahead
@@ -94,9 +94,7 @@ struct Outcome {
 /// temperature rescale and a stretch of `run_pair_touches` (re-basing
 /// checked after every event) on the way.
 fn run_in_pieces(text: &str, quiet: bool, plans: bool, substeps: u32) -> Outcome {
-    let scene = Scene::from_toml_str(text, "quiet.toml", &[]).unwrap();
-    let d = Derived::new(&scene);
-    let system = softgran::init::initial_state(&scene, &d, "quiet.toml").unwrap();
+    let (d, system) = common_hybrid::scene_state(text);
     let mut engine: EventEngine =
         EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
     engine.set_quiet_pairs(quiet);
@@ -118,39 +116,18 @@ fn run_in_pieces(text: &str, quiet: bool, plans: bool, substeps: u32) -> Outcome
         engine.run_until(t + 0.2 * k as f64 * t_f).unwrap();
         records.extend(engine.take_records());
     }
-    let s = engine.snapshot();
     assert!(engine.statistics().rebases > 0, "{:?}", engine.statistics());
     Outcome {
-        bits: s
-            .positions
-            .iter()
-            .chain(&s.velocities)
-            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-            .collect(),
-        records,
+        same: SameRun::of(&engine, records),
         virial: engine.virial(),
         wall_impulse: engine.wall_impulse(),
-        pair_touches: engine.statistics().pair_touches,
-        substeps: engine.statistics().substeps,
     }
 }
 
 /// The two runs agree bit for bit on the trajectory, every contact record
 /// and the counts; the virial and wall impulses to round-off.
 fn assert_same(a: &Outcome, b: &Outcome, what: &str) {
-    assert!(a.records.len() > 500, "{what}: {}", a.records.len());
-    assert_eq!(a.pair_touches, b.pair_touches, "{what}");
-    assert_eq!(a.substeps, b.substeps, "{what}");
-    assert_eq!(a.records.len(), b.records.len(), "{what}");
-    if let Some(k) = (0..a.records.len()).find(|&k| a.records[k] != b.records[k]) {
-        panic!(
-            "{what}: record {k} of {} differs: {:?} vs {:?}",
-            a.records.len(),
-            a.records[k],
-            b.records[k]
-        );
-    }
-    assert!(a.bits == b.bits, "{what}: trajectories differ");
+    a.same.assert_same(&b.same, 500, what);
     let scale = a.virial.abs().max(b.virial.abs());
     assert!(
         (a.virial - b.virial).abs() <= 1e-12 * scale,

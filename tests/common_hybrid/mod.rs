@@ -136,3 +136,53 @@ pub fn frame_kinetic_energy(system: &System, frame: Vec3) -> f64 {
             .map(|v| (v - frame).norm_squared())
             .sum::<f64>()
 }
+
+/// What two runs that must be the same bit for bit are compared on: the
+/// final positions' and velocities' bits, every contact record, and the
+/// touch and sub-step counts.
+pub struct SameRun {
+    pub bits: Vec<u64>,
+    pub records: Vec<ContactRecord>,
+    pub pair_touches: u64,
+    pub substeps: u64,
+}
+
+impl SameRun {
+    /// The engine's final state and counts, with the records collected.
+    pub fn of(engine: &EventEngine, records: Vec<ContactRecord>) -> Self {
+        let s = engine.snapshot();
+        Self {
+            bits: s
+                .positions
+                .iter()
+                .chain(&s.velocities)
+                .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                .collect(),
+            records,
+            pair_touches: engine.statistics().pair_touches,
+            substeps: engine.statistics().substeps,
+        }
+    }
+
+    /// Panics, naming `what`, unless `other` is the same run; both must
+    /// hold more than `min_records` records.
+    pub fn assert_same(&self, other: &Self, min_records: usize, what: &str) {
+        assert!(
+            self.records.len() > min_records,
+            "{what}: {}",
+            self.records.len()
+        );
+        assert_eq!(self.pair_touches, other.pair_touches, "{what}");
+        assert_eq!(self.substeps, other.substeps, "{what}");
+        assert_eq!(self.records.len(), other.records.len(), "{what}");
+        if let Some(k) = (0..self.records.len()).find(|&k| self.records[k] != other.records[k]) {
+            panic!(
+                "{what}: record {k} of {} differs: {:?} vs {:?}",
+                self.records.len(),
+                self.records[k],
+                other.records[k]
+            );
+        }
+        assert!(self.bits == other.bits, "{what}: trajectories differ");
+    }
+}
