@@ -735,9 +735,13 @@ impl<C: Calendar> EventEngine<C> {
     }
 
     /// Allows or forbids quiet isolated pairs (`cluster::try_quiet`). Quiet
-    /// pairs only skip predictions that cannot find anything, so both
-    /// settings give the same trajectory bit for bit (tested); false exists
-    /// for that test and for measuring the saving.
+    /// pairs only skip predictions that cannot find anything, so without
+    /// exact pairs both settings give the same trajectory bit for bit
+    /// (tested); false exists for that test and for measuring the saving.
+    /// With `engine.binary = "exact"` they may differ: a try wakes a near
+    /// neighbour (demoting its exact window), and an exact pair beside a
+    /// quiet member is certified with its margin (as for
+    /// [`Self::set_quiet_plans`]).
     pub fn set_quiet_pairs(&mut self, allowed: bool) {
         self.quiet_pairs = allowed;
     }
@@ -1088,7 +1092,6 @@ impl<C: Calendar> EventEngine<C> {
         let table = limit < f64::INFINITY
             && !self.near_misses.is_empty()
             && self.particles[i as usize].time == self.now;
-        let own_cluster = self.member_of[i as usize];
         let approach = 2.0 * self.speed_bound * (1.0 + 1e-9);
         let mut skipped = 0u64;
         if table {
@@ -1097,9 +1100,8 @@ impl<C: Calendar> EventEngine<C> {
             let mut audited = Ok(());
             self.grid.for_each_in_block(cell, |j| {
                 let entry = &row.entries[j as usize % NEAR_MISS_SLOTS];
-                let apart = entry.partner == j
-                    && f64::from(entry.gap) > need
-                    && self.plain_neighbour(j, own_cluster);
+                let apart =
+                    entry.partner == j && f64::from(entry.gap) > need && self.plain_neighbour(j);
                 if apart {
                     skipped += 1;
                     if self.audit && audited.is_ok() {
@@ -1125,13 +1127,22 @@ impl<C: Calendar> EventEngine<C> {
             if j == i {
                 continue;
             }
-            if table && self.plain_neighbour(j, own_cluster) {
+            if table && self.plain_neighbour(j) {
                 // Far enough to stay apart until the limit: noted, not
                 // predicted. A table whose time lies more than a diameter
                 // of travel back starts again now (so that the stored
                 // values stay of the order of the gaps).
+                // (The bound read afresh: a prediction earlier in this loop
+                // may have raised it.)
+                let approach = 2.0 * self.speed_bound * (1.0 + 1e-9);
                 let gap = self.free_gap(i, j);
                 if gap > approach * (limit - now) {
+                    if self.audit {
+                        if let Err(e) = self.audit_skip(i, j, limit, gap) {
+                            self.scratch.neighbours = found;
+                            return Err(e);
+                        }
+                    }
                     let sigma = self.sigma;
                     let row = &mut self.near_misses[i as usize];
                     let mut back = approach * (now - row.since);
@@ -1465,19 +1476,20 @@ impl<C: Calendar> EventEngine<C> {
         }
     }
 
-    /// Whether `j`'s stored line is its true path now and a prediction of a
-    /// member of cluster `own` against it could do nothing but push a
-    /// touch: `j` outside exact windows, and free, in cluster `own`
-    /// (stepped now), or in a cluster that is neither quiet (no wake-up to
-    /// decide) nor integrated ahead (nothing to materialize).
+    /// Whether `j`'s stored line is its true path now and a prediction
+    /// against it ([`Self::predict_pair`]) could do nothing but push a
+    /// touch: `j` outside exact windows, and free or in an installed
+    /// cluster (the member's own included) that is neither quiet now (no
+    /// wake-up to decide: the complement of `quiet_margin`'s test) nor
+    /// integrated ahead (nothing to materialize; a plan can still be
+    /// pending at the very instant its quiet window ends).
     #[inline]
-    fn plain_neighbour(&self, j: u32, own: u32) -> bool {
+    fn plain_neighbour(&self, j: u32) -> bool {
         if self.window_of[j as usize] != NONE {
             return false;
         }
         let c = self.member_of[j as usize];
         c == NONE
-            || c == own
             || self.clusters[c as usize]
                 .as_ref()
                 .is_some_and(|k| k.plan.is_none() && k.quiet_until <= self.now)
