@@ -96,8 +96,9 @@ fn near_misses_change_nothing_but_the_cost() {
     let walled = "version = 1\n[box]\nn_particles = 500\nvolume_fraction = 0.3\nboundary = [\"walls\", \"periodic\", \"walls\"]\n[initial]\ntemperature_star = 1e-4\nseed = 9".to_string();
     let piston = "version = 1\n[material]\nradius = 0.5e-3\ndensity = 2500.0\nyoungs_modulus = 1.0e9\npoisson_ratio = 0.3\n[box]\nn_particles = 300\nlengths = [0.006, 0.006, 0.060]\nboundary = [\"periodic\", \"periodic\", \"walls\"]\n[piston]\naxis = \"z\"\nspeed = 0.05\n[initial]\ntemperature_star = 1e-4\nseed = 3".to_string();
     // A strong shock: the piston keeps making particles faster than any
-    // before them (new maxima of the bound from wall kicks and from
-    // exact contacts between shocked particles).
+    // before them, so the bound keeps rising during the run (through the
+    // quiet-window notes of the wall contacts, mostly; no exact orbit was
+    // seen to set a new maximum in it).
     let shock = piston
         .replace("speed = 0.05", "speed = 0.5")
         .replace("temperature_star = 1e-4", "temperature_star = 1e-6");
