@@ -346,6 +346,16 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         };
         if model == ContactModel::Hard {
             hard_cost = cpu;
+        } else {
+            eprintln!(
+                "# {key}: {}: {} sub-steps, {} of them quiet; {} failed quiet tries; {} pair checks, {} skipped by near-miss tables",
+                name,
+                d.substeps,
+                d.quiet_steps,
+                d.quiet_failed,
+                d.pair_checks,
+                d.pair_checks_skipped
+            );
         }
         if exact {
             let per = |x: u64| x as f64 / d.pair_touches as f64 * 100.0;

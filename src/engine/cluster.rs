@@ -793,6 +793,7 @@ impl<C: Calendar> EventEngine<C> {
         let mut watch = None;
         let quiet = quiet || (!tried && self.try_quiet(slot, t)?);
         if !quiet && !tried {
+            self.stats.quiet_failed += u64::from(self.quiet_pairs);
             let c = self.clusters[slot as usize].as_mut().expect("installed");
             c.quiet_wait = c.quiet_backoff;
             c.quiet_backoff = c.quiet_backoff.saturating_mul(2).min(MAX_QUIET_WAIT);

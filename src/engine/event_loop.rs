@@ -160,6 +160,9 @@ pub struct EventStatistics {
     pub quiet_many: u64,
     /// Quiet clusters woken by an approaching third body.
     pub quiet_woken: u64,
+    /// Tries to go quiet that failed: the cluster then predicts drift by
+    /// drift until its next try (`cluster::MAX_QUIET_WAIT`).
+    pub quiet_failed: u64,
     /// Binary contacts taken by their exact outcome (`engine.binary =
     /// "exact"`, `engine::exact`).
     pub exact_contacts: u64,
@@ -229,6 +232,7 @@ impl EventStatistics {
             quiet_steps: d(self.quiet_steps, earlier.quiet_steps),
             quiet_many: d(self.quiet_many, earlier.quiet_many),
             quiet_woken: d(self.quiet_woken, earlier.quiet_woken),
+            quiet_failed: d(self.quiet_failed, earlier.quiet_failed),
             exact_contacts: d(self.exact_contacts, earlier.exact_contacts),
             exact_demoted: d(self.exact_demoted, earlier.exact_demoted),
             exact_near_certified: d(self.exact_near_certified, earlier.exact_near_certified),
