@@ -146,3 +146,52 @@ fn near_misses_change_nothing_but_the_cost() {
         );
     }
 }
+
+/// Along an exact contact's orbit a member moves no faster than at the
+/// touch or at the end (its squared speed |V|² ∓ V·u + |u|²/4 is largest
+/// at an end of the orbit for every impact parameter and every direction
+/// of the centre-of-mass velocity V tried here, to round-off). So the
+/// engine's note of |V| + |v₁₂|/2 for an exact window is a second cover of
+/// what the notes of the written velocities already hold, which is why no
+/// scene of the test above can catch its absence.
+#[test]
+fn an_exact_orbit_is_fastest_at_its_ends() {
+    let c = common_hybrid::constants();
+    let sigma = 2.0 * c.radius;
+    let scatterer = softgran::scatter::Scatterer::new(c.pair, sigma);
+    let mut worst = 0.0f64;
+    let mut orbits = 0;
+    for speed in [0.05, 1.0, 5.0] {
+        for kb in 0..20 {
+            let b = f64::from(kb) / 20.0;
+            // r_b − r_a at the touch, and v_b − v_a approaching along −x.
+            let d = softgran::Vec3::new((1.0f64 - b * b).sqrt(), b, 0.0) * sigma;
+            let v = softgran::Vec3::new(-speed, 0.0, 0.0);
+            let Some((orbit, _, v1)) = scatterer.collide(&d, &v) else {
+                continue;
+            };
+            orbits += 1;
+            for ka in 0..24 {
+                let angle = f64::from(ka) * std::f64::consts::PI / 12.0;
+                for scale in [0.5, 1.0, 2.0] {
+                    let centre =
+                        softgran::Vec3::new(angle.cos(), angle.sin(), 0.0) * (scale * speed);
+                    let fastest = |u: &softgran::Vec3| {
+                        (centre - u * 0.5).norm().max((centre + u * 0.5).norm())
+                    };
+                    let ends = fastest(&v).max(fastest(&v1));
+                    for k in 1..100 {
+                        let elapsed = orbit.duration * f64::from(k) / 100.0;
+                        let point = scatterer.state_at(&orbit, &d, &v, elapsed);
+                        worst = worst.max(fastest(&point.velocity) / ends - 1.0);
+                    }
+                }
+            }
+        }
+    }
+    assert!(orbits >= 50, "{orbits} orbits");
+    assert!(
+        worst <= 1e-12,
+        "a member is faster inside its orbit by {worst:e}"
+    );
+}
