@@ -16,6 +16,8 @@ struct Outcome {
     same: SameRun,
     skipped: u64,
     checks: u64,
+    /// The speed bound at the start and at the end [m/s].
+    bound: (f64, f64),
 }
 
 /// A run in pieces (with a temperature rescale and a stretch of
@@ -38,6 +40,7 @@ fn run(text: &str, near_misses: bool, case: &Case) -> Outcome {
     // Every skip, every stored speed, every quiet sub-step and every exact
     // orbit checked against the bound as the run goes.
     engine.set_audit(true);
+    let first_bound = engine.speed_bound();
     let t_f = d.mean_free_time;
     let mut records = Vec::new();
     let pieces = 40;
@@ -70,6 +73,7 @@ fn run(text: &str, near_misses: bool, case: &Case) -> Outcome {
         same: SameRun::of(&engine, records),
         skipped: stats.pair_checks_skipped,
         checks: stats.pair_checks,
+        bound: (first_bound, engine.speed_bound()),
     }
 }
 
@@ -135,8 +139,8 @@ fn near_misses_change_nothing_but_the_cost() {
         // two runs visit the same pairs.
         assert_eq!(with.checks + with.skipped, without.checks, "{what}");
         eprintln!(
-            "{what}: {} of {} pair checks skipped",
-            with.skipped, without.checks
+            "{what}: {} of {} pair checks skipped; speed bound {:.4} -> {:.4} m/s",
+            with.skipped, without.checks, with.bound.0, with.bound.1
         );
         assert!(
             with.skipped > without.checks / 10,
