@@ -930,22 +930,31 @@ impl<C: Calendar> EventEngine<C> {
     /// the bound, `predict_all`). NaN leaves it as it is.
     #[inline]
     pub(crate) fn note_speed(&mut self, speed: f64) {
-        let squared = speed * speed;
-        if squared > self.speed_bound_squared {
-            self.speed_bound_squared = squared;
-            self.speed_bound = speed;
-        }
+        self.raise_bound(speed * speed, || speed);
     }
 
-    /// [`Self::note_speed`] of particle `i`'s stored velocity.
+    /// [`Self::note_speed`] of particle `i`'s stored velocity (the square
+    /// root taken only when the bound rises).
     #[inline]
     pub(crate) fn note_speed_of(&mut self, i: u32) {
         let v = &self.particles[i as usize].vel;
         let squared = v.dot(v);
+        self.raise_bound(squared, || squared.sqrt());
+    }
+
+    #[inline]
+    fn raise_bound(&mut self, squared: f64, speed: impl FnOnce() -> f64) {
         if squared > self.speed_bound_squared {
             self.speed_bound_squared = squared;
-            self.speed_bound = squared.sqrt();
+            self.speed_bound = speed();
         }
+    }
+
+    /// The fastest two particles can close in on each other, 2V, with
+    /// 1e-9 to spare for the round-off of the times it multiplies [m/s].
+    #[inline]
+    fn approach_bound(&self) -> f64 {
+        2.0 * self.speed_bound * (1.0 + 1e-9)
     }
 
     /// Position of particle `i` at local time `t` on its current line [m]:
@@ -1096,7 +1105,7 @@ impl<C: Calendar> EventEngine<C> {
         let table = limit < f64::INFINITY
             && !self.near_misses.is_empty()
             && self.particles[i as usize].time == self.now;
-        let approach = 2.0 * self.speed_bound * (1.0 + 1e-9);
+        let approach = self.approach_bound();
         let mut skipped = 0u64;
         if table {
             let row = &self.near_misses[i as usize];
@@ -1133,12 +1142,11 @@ impl<C: Calendar> EventEngine<C> {
             }
             if table && self.plain_neighbour(j) {
                 // Far enough to stay apart until the limit: noted, not
-                // predicted. A table whose time lies more than a diameter
-                // of travel back starts again now (so that the stored
-                // values stay of the order of the gaps).
-                // (The bound read afresh: a prediction earlier in this loop
-                // may have raised it.)
-                let approach = 2.0 * self.speed_bound * (1.0 + 1e-9);
+                // predicted (the bound read afresh: a prediction earlier in
+                // this loop may have raised it). A table whose time lies
+                // more than a diameter of travel back starts again now, so
+                // that the stored values stay of the order of the gaps.
+                let approach = self.approach_bound();
                 let gap = self.free_gap(i, j);
                 if gap > approach * (limit - now) {
                     if self.audit {
