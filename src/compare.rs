@@ -207,12 +207,16 @@ pub struct ModeRun {
 }
 
 /// Runs `scene` in `mode` with accuracy knob `knob` (DEM steps per contact
-/// or hybrid sub-steps): cost per particle per t_f and errors.
+/// or hybrid sub-steps): cost per particle per t_f and errors. The hybrid
+/// takes the scene's `engine.binary`; DEM ignores it.
 pub fn run_mode(scene: &Scene, mode: Mode, knob: u32) -> Result<ModeRun> {
     let mut scene = scene.clone();
     scene.engine.mode = mode;
     match mode {
-        Mode::Dem => scene.engine.dem_steps_per_contact = knob,
+        Mode::Dem => {
+            scene.engine.dem_steps_per_contact = knob;
+            scene.engine.binary = crate::scene::Binary::Resolved;
+        }
         _ => scene.engine.substeps = knob,
     }
     let file = "<compare>";

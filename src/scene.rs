@@ -217,6 +217,22 @@ pub enum Binary {
     /// potential, `scatter`), when no third body or wall can reach the
     /// pair during the contact; otherwise resolved (`engine::exact`).
     Exact,
+    /// Resolved by the same kick-drift-kick rule, but integrated ahead at
+    /// the touch in one loop when no third body or wall can reach the pair
+    /// (`engine::stepped`): the resolved physics and accuracy knob at
+    /// about the cost of an exact contact; otherwise resolved as usual.
+    Stepped,
+}
+
+impl Binary {
+    /// The name in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Binary::Resolved => "resolved",
+            Binary::Exact => "exact",
+            Binary::Stepped => "stepped",
+        }
+    }
 }
 
 /// The `[engine]` table.
@@ -228,7 +244,8 @@ pub struct Engine {
     /// Hybrid: per-contact sub-step dt = t_c(v_n) / substeps [–], at least
     /// [`MIN_SUBSTEPS`]. Default 50.
     pub substeps: u32,
-    /// Hybrid: isolated binary contacts `"resolved"` (default) or `"exact"`.
+    /// Hybrid: isolated binary contacts `"resolved"` (default), `"exact"` or
+    /// `"stepped"`.
     pub binary: Binary,
     /// DEM: dt = t_c(v_ref) / dem_steps_per_contact [–]. Default 50.
     pub dem_steps_per_contact: u32,
@@ -614,11 +631,12 @@ impl Scene {
                 ),
             );
         }
-        if e.binary == Binary::Exact && e.mode != Mode::Hybrid {
+        if e.binary != Binary::Resolved && e.mode != Mode::Hybrid {
             return err(
                 "engine.binary",
                 format!(
-                    "\"exact\" applies to mode = \"hybrid\" only, the mode is \"{}\"",
+                    "\"{}\" applies to mode = \"hybrid\" only, the mode is \"{}\"",
+                    e.binary.name(),
                     e.mode.name()
                 ),
             );

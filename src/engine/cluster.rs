@@ -116,6 +116,8 @@ pub(crate) struct Scratch {
     /// (member, neighbour) pairs an exact contact checks against the
     /// true paths (`engine::exact`).
     pub candidates: Vec<(u32, u32)>,
+    /// The kicks of a stepped contact being tried (`engine::stepped`).
+    pub vertices: Vec<super::stepped::Vertex>,
     parent: Vec<u32>,
     local: Vec<u32>,
     force: Vec<Vec3>,
@@ -754,7 +756,7 @@ impl<C: Calendar> EventEngine<C> {
     /// the coming drift, unless the cluster is quiet (an isolated pair, a
     /// single particle on a wall, or a cluster of several contacts, that no
     /// third body can reach for a while: see [`Self::try_quiet`]).
-    fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
+    pub(crate) fn predict_cluster(&mut self, slot: u32, t: f64) -> Result<(), Error> {
         let (end, quiet, tried) = {
             let cluster = self.clusters[slot as usize].as_mut().expect("installed");
             // Quiet only if the whole coming drift lies inside the window:

@@ -121,7 +121,7 @@ pub fn run_event(
     let clock = Instant::now();
     let boundaries = system.boundaries.clone();
     let mut engine: EventEngine = EventEngine::new(system, model)?;
-    engine.set_exact_pairs(scene.engine.binary == crate::scene::Binary::Exact)?;
+    engine.set_binary(scene.engine.binary)?;
     let mut files = RunFiles::open(scene, derived, file, &boundaries, output)?;
     let mut thermo = ThermoAverages::new(1);
     let mut contacts = ContactStatistics::new(1);

@@ -513,6 +513,9 @@ pub struct EventEngine<C: Calendar = LazyHeap> {
     touch_due: Vec<f64>,
     /// Hybrid with exact binary contacts: the solver (`engine::exact`).
     pub(crate) scatterer: Option<crate::scatter::Scatterer>,
+    /// Hybrid with stepped binary contacts (`engine::stepped`): windows
+    /// whose orbit is the resolved path's, integrated at the touch.
+    pub(crate) stepped_pairs: bool,
     /// Exact contacts inside their window, by slot.
     pub(crate) windows: Vec<Option<super::exact::Window>>,
     pub(crate) free_windows: Vec<u32>,
@@ -687,6 +690,7 @@ impl<C: Calendar> EventEngine<C> {
             best: None,
             touch_due: Vec::new(),
             scatterer: None,
+            stepped_pairs: false,
             windows: Vec::new(),
             free_windows: Vec::new(),
             window_of: vec![NONE; n],
@@ -726,16 +730,43 @@ impl<C: Calendar> EventEngine<C> {
     /// with a third body in reach, walls, and clusters stay resolved.
     /// Switching it off demotes the contacts inside their window.
     pub fn set_exact_pairs(&mut self, exact: bool) -> Result<(), Error> {
-        if !exact {
-            self.demote_all()?;
-            self.scatterer = None;
-        } else if matches!(self.model, ContactModel::Hybrid { .. }) {
-            self.scatterer = Some(crate::scatter::Scatterer::new(
-                self.constants.pair,
-                self.sigma,
-            ));
+        self.set_binary(if exact {
+            crate::scene::Binary::Exact
+        } else {
+            crate::scene::Binary::Resolved
+        })
+    }
+
+    /// How isolated binary contacts are taken (hybrid mode): resolved in
+    /// cluster sub-steps, by their exact outcome ([`Self::set_exact_pairs`]),
+    /// or stepped ahead at the touch by the resolved rule
+    /// (`engine::stepped`). Contacts with a third body in reach, walls, and
+    /// clusters stay resolved in every case. A change demotes the contacts
+    /// inside their window first. Hard mode ignores it.
+    pub fn set_binary(&mut self, binary: crate::scene::Binary) -> Result<(), Error> {
+        self.demote_all()?;
+        self.scatterer = None;
+        self.stepped_pairs = false;
+        if matches!(self.model, ContactModel::Hybrid { .. }) {
+            match binary {
+                crate::scene::Binary::Resolved => {}
+                crate::scene::Binary::Exact => {
+                    self.scatterer = Some(crate::scatter::Scatterer::new(
+                        self.constants.pair,
+                        self.sigma,
+                    ));
+                }
+                crate::scene::Binary::Stepped => self.stepped_pairs = true,
+            }
         }
         Ok(())
+    }
+
+    /// Whether isolated pairs may be taken through a window (exact or
+    /// stepped binary contacts).
+    #[inline]
+    pub(crate) fn windows_on(&self) -> bool {
+        self.scatterer.is_some() || self.stepped_pairs
     }
 
     /// Allows or forbids quiet isolated pairs (`cluster::try_quiet`). Quiet
@@ -1614,7 +1645,7 @@ impl<C: Calendar> EventEngine<C> {
         {
             self.materialize(cj)?;
         }
-        if self.scatterer.is_some() && self.check_windows(i, j)? {
+        if self.windows_on() && self.check_windows(i, j)? {
             return Ok(());
         }
         let now = self.now;

@@ -46,6 +46,7 @@
 
 use super::event_loop::{ContactRecord, EventEngine, NONE, Partner, reach_time};
 use super::prefetch::prefetch;
+use super::stepped::Vertex;
 use crate::Vec3;
 use crate::error::Error;
 use crate::event::predict::{self, Side};
@@ -141,10 +142,29 @@ const PATH_SAMPLES: usize = 16;
 /// member = centre ∓ r/2).
 struct PairAtTouch<'a> {
     orbit: &'a Orbit,
+    /// A stepped contact's kicks (empty for an exact one), its end
+    /// (duration [s], relative position [m]) and its largest relative
+    /// speed [m/s].
+    vertices: &'a [Vertex],
+    end: (f64, Vec3),
+    fastest: f64,
     separation: &'a Vec3,
     velocity: &'a Vec3,
     centre: Vec3,
     members: [(u32, Vec3, f64); 2],
+}
+
+/// A window's contact as the binary operator gives it: the orbit, the
+/// relative state at its end, the stored line's margin and the centre
+/// line's spread [m] (see [`EventEngine::try_exact`]), and the largest
+/// relative speed [m/s].
+#[derive(Debug, Clone, Copy)]
+struct WindowOrbit {
+    orbit: Orbit,
+    end: (Vec3, Vec3),
+    margin: f64,
+    spread: f64,
+    fastest: f64,
 }
 
 /// Outcome of the certificate scan of one member.
@@ -163,29 +183,95 @@ impl<C: Calendar> EventEngine<C> {
     /// position `d` = r_j − r_i at the touch, relative velocity `v`) by its
     /// exact outcome. `Ok(false)`: not taken, nothing changed.
     pub(crate) fn try_exact(&mut self, i: u32, j: u32, d: &Vec3, v: &Vec3) -> Result<bool, Error> {
-        let Some(scatterer) = self.scatterer.as_ref() else {
+        if !self.windows_on() {
             return Ok(false);
-        };
+        }
         if self.member_of[i as usize] != NONE || self.member_of[j as usize] != NONE {
             self.stats.exact_refused_cluster += 1;
             return Ok(false);
         }
-        let Some((orbit, d1, v1)) = scatterer.collide(d, v) else {
-            return Ok(false);
+        let now = self.now;
+        let (pi, pj) = (self.position_at(i, now), self.position_at(j, now));
+        let (vi, vj) = (
+            self.particles[i as usize].vel,
+            self.particles[j as usize].vel,
+        );
+        let centre = (vi + vj) * 0.5;
+        let mut vertices = std::mem::take(&mut self.scratch.vertices);
+        let taken = self.window_orbit(d, v, &centre, &mut vertices);
+        let result = match taken {
+            Some(path) => self.try_window(i, j, d, v, (pi, pj, centre), &path, &vertices),
+            None => Ok(false),
         };
-        let tau = orbit.duration;
+        self.scratch.vertices = vertices;
+        result
+    }
+
+    /// The contact of a free pair touching at relative position `d`,
+    /// velocity `v` and centre-of-mass velocity `centre`, by the engine's
+    /// binary operator: exact, or stepped (its kicks into `vertices`).
+    fn window_orbit(
+        &self,
+        d: &Vec3,
+        v: &Vec3,
+        centre: &Vec3,
+        vertices: &mut Vec<Vertex>,
+    ) -> Option<WindowOrbit> {
+        let sigma = self.sigma;
+        if self.stepped_pairs {
+            let s = self.step_pair(d, v, centre, vertices)?;
+            // The path is a polyline: the bounds are its exact maxima (the
+            // 5 % kept as for the exact orbit).
+            return Some(WindowOrbit {
+                orbit: s.orbit,
+                end: (s.separation, s.velocity),
+                margin: 1.05 * 0.5 * s.from_end_line + 1e-9 * sigma,
+                spread: 1.05 * 0.5 * s.from_start + 1e-9 * sigma,
+                fastest: s.fastest,
+            });
+        }
+        let (orbit, d1, v1) = self.scatterer.as_ref()?.collide(d, v)?;
         // Member a is at R(t) − r(t)/2 and its stored line at R(t) −
         // (r₁ + v₁ (t − t₁))/2: they differ by half of |r(t) − r₁| + |v₁| (t₁ − t),
         // where |r(t) − r₁| ≤ min(|v| τ, δ_m + σ Φ) (speed; depth plus arc).
-        let travel = v.norm() * tau;
-        let arc = orbit.peak_overlap + self.sigma * orbit.angle.abs();
-        let margin = 1.05 * 0.5 * (travel.min(arc) + travel) + 1e-9 * self.sigma;
+        let travel = v.norm() * orbit.duration;
+        let arc = orbit.peak_overlap + sigma * orbit.angle.abs();
         // For the certificate: member a's true path R(t) − r(t)/2 differs
         // from the line through its touch position at the centre-of-mass
         // velocity, R(t) − r₀/2, by |r(t) − r₀|/2 ≤ min(|v| τ, δ_m + σ Φ)/2
         // over the whole window (as tight as the stored line's bound at
         // either end of the window, tighter in between).
-        let spread = 1.05 * 0.5 * travel.min(arc) + 1e-9 * self.sigma;
+        Some(WindowOrbit {
+            orbit,
+            end: (d1, v1),
+            margin: 1.05 * 0.5 * (travel.min(arc) + travel) + 1e-9 * sigma,
+            spread: 1.05 * 0.5 * travel.min(arc) + 1e-9 * sigma,
+            fastest: v.norm(),
+        })
+    }
+
+    /// [`Self::try_exact`] once the contact's orbit `path` is known
+    /// (`vertices`: its kicks if stepped); `touch` = both members'
+    /// positions at now and the centre-of-mass velocity.
+    #[allow(clippy::too_many_arguments)]
+    fn try_window(
+        &mut self,
+        i: u32,
+        j: u32,
+        d: &Vec3,
+        v: &Vec3,
+        (pi, pj, centre): (Vec3, Vec3, Vec3),
+        path: &WindowOrbit,
+        vertices: &[Vertex],
+    ) -> Result<bool, Error> {
+        let WindowOrbit {
+            orbit,
+            end: (d1, v1),
+            margin,
+            spread,
+            fastest,
+        } = *path;
+        let tau = orbit.duration;
         // (NaN-proof: a NaN margin or duration is not usable.)
         let usable = margin < self.drift_margin && tau > 0.0;
         if !usable {
@@ -194,12 +280,6 @@ impl<C: Calendar> EventEngine<C> {
         }
         let now = self.now;
         let end = now + tau;
-        let (pi, pj) = (self.position_at(i, now), self.position_at(j, now));
-        let (vi, vj) = (
-            self.particles[i as usize].vel,
-            self.particles[j as usize].vel,
-        );
-        let centre = (vi + vj) * 0.5;
         let shift = (d1 - d) * 0.5;
         // Post-contact lines, through the end states at t₁, at local time now.
         let (wi, wj) = (centre - v1 * 0.5, centre + v1 * 0.5);
@@ -251,6 +331,9 @@ impl<C: Calendar> EventEngine<C> {
         if clear && !candidates.is_empty() {
             let pair = PairAtTouch {
                 orbit: &orbit,
+                vertices,
+                end: (tau, d1),
+                fastest,
                 separation: d,
                 velocity: v,
                 centre,
@@ -272,9 +355,9 @@ impl<C: Calendar> EventEngine<C> {
         }
         // Commit: both members on their post-contact lines. In the window a
         // member moves at R' ∓ r'/2 with |r'| ≤ |v₁₂| (a repulsive force).
-        self.note_speed(centre.norm() + 0.5 * v.norm());
+        self.note_speed(centre.norm() + 0.5 * fastest);
         if self.audit {
-            self.audit_orbit(&orbit, d, v, &centre)?;
+            self.audit_orbit(&orbit, vertices, d, v, &centre)?;
         }
         self.restart(i, line_i, wi);
         self.restart(j, line_j, wj);
@@ -520,41 +603,49 @@ impl<C: Calendar> EventEngine<C> {
     /// |v₁₂|/2 a bound on the speed of the distance (a member moves at most
     /// at |V| + |v₁₂|/2: the relative speed never exceeds |v₁₂|).
     fn path_clear(&self, pair: &PairAtTouch, m: u32, k: u32) -> bool {
-        let Some(scatterer) = self.scatterer.as_ref() else {
-            return false;
-        };
         let Some(&(_, start, sign)) = pair.members.iter().find(|x| x.0 == m) else {
             return false;
         };
         let now = self.now;
         let other = self.particles[k as usize];
-        let lipschitz = other.vel.norm() + pair.centre.norm() + 0.5 * pair.velocity.norm();
+        let lipschitz = other.vel.norm() + pair.centre.norm() + 0.5 * pair.fastest;
         let mut previous: Option<(f64, f64)> = None;
         let mut clear = true;
-        scatterer.for_each_sample(
-            pair.orbit,
-            pair.separation,
-            pair.velocity,
-            PATH_SAMPLES,
-            |elapsed, r| {
-                if !clear {
-                    return;
-                }
-                let member = start + pair.centre * elapsed + (r - pair.separation) * (0.5 * sign);
-                let q = other.pos + other.vel * (now + elapsed - other.time);
-                let mut distance = f64::INFINITY;
-                self.for_each_image(&self.nearest_image(q - member), |x| {
-                    distance = distance.min(x.norm());
-                });
-                let least = match previous {
-                    Some((t, dist)) => 0.5 * (dist + distance - lipschitz * (elapsed - t)),
-                    None => distance,
-                };
-                let apart = least > self.sigma * (1.0 + 1e-9);
-                clear = apart;
-                previous = Some((elapsed, distance));
-            },
-        );
+        let mut sample = |elapsed: f64, r: Vec3| {
+            if !clear {
+                return;
+            }
+            let member = start + pair.centre * elapsed + (r - pair.separation) * (0.5 * sign);
+            let q = other.pos + other.vel * (now + elapsed - other.time);
+            let mut distance = f64::INFINITY;
+            self.for_each_image(&self.nearest_image(q - member), |x| {
+                distance = distance.min(x.norm());
+            });
+            let least = match previous {
+                Some((t, dist)) => 0.5 * (dist + distance - lipschitz * (elapsed - t)),
+                None => distance,
+            };
+            let apart = least > self.sigma * (1.0 + 1e-9);
+            clear = apart;
+            previous = Some((elapsed, distance));
+        };
+        if self.stepped_pairs {
+            // A polyline: every vertex, then the end.
+            for x in pair.vertices {
+                sample(x.elapsed, x.separation);
+            }
+            sample(pair.end.0, pair.end.1);
+        } else if let Some(scatterer) = self.scatterer.as_ref() {
+            scatterer.for_each_sample(
+                pair.orbit,
+                pair.separation,
+                pair.velocity,
+                PATH_SAMPLES,
+                sample,
+            );
+        } else {
+            return false;
+        }
         clear
     }
 
@@ -685,10 +776,23 @@ impl<C: Calendar> EventEngine<C> {
         self.window_of[w.b as usize] = NONE;
         self.stats.exact_demoted += 1;
         let now = self.now;
-        let point = self
-            .window_point(&w)
-            .expect("windows exist only with the exact operator");
-        for (m, pos, vel) in w.members_at(&point, now - w.start) {
+        let elapsed = now - w.start;
+        // A stepped contact continues from its current drift: its last kick
+        // is the contact's.
+        let (point, kick) = if self.stepped_pairs {
+            let (point, kick) = self
+                .stepped_point(&w.separation, &w.velocity, &w.centre_velocity, elapsed)
+                .ok_or_else(|| {
+                    Error::Internal("a stepped contact integrated differently".into())
+                })?;
+            (point, Some(kick))
+        } else {
+            let point = self
+                .window_point(&w)
+                .expect("windows exist only with a binary operator");
+            (point, None)
+        };
+        for (m, pos, vel) in w.members_at(&point, elapsed) {
             self.restart(m, pos, vel);
         }
         self.virial += point.virial_so_far;
@@ -702,6 +806,12 @@ impl<C: Calendar> EventEngine<C> {
         );
         contact.opened = w.start;
         contact.peak_overlap = point.peak_so_far;
+        if let Some(kick) = kick {
+            contact.last_kick = w.start + kick.elapsed;
+            contact.kick_force = kick.force;
+            contact.kick_virial = kick.pair_virial;
+            contact.planned_end = contact.last_kick + kick.dt;
+        }
         self.member_of[w.a as usize] = slot;
         self.member_of[w.b as usize] = slot;
         self.link(w.a, Partner::Particle(w.b))?;
@@ -709,6 +819,18 @@ impl<C: Calendar> EventEngine<C> {
             c.contacts.push(contact);
         }
         self.stats.largest_cluster = self.stats.largest_cluster.max(2);
+        if let Some(kick) = kick {
+            // The resolved path's cluster at this instant, mid-drift: its
+            // next step is the end of the current drift (no cut: a drift cut
+            // short leaves the members where the full half-kick took them,
+            // an error second order in dt but with a large constant near the
+            // peak, notes/hybrid.md "Session 13"). The drift is predicted now
+            // (or goes quiet), as at a step.
+            if let Some(c) = self.clusters[slot as usize].as_mut() {
+                c.next_step = w.start + kick.elapsed + kick.dt;
+            }
+            return self.predict_cluster(slot, now);
+        }
         self.schedule(slot, now)
     }
 
@@ -756,13 +878,25 @@ impl<C: Calendar> EventEngine<C> {
     /// [`EventEngine::set_audit`]: the members' velocities along the orbit
     /// of a contact (relative state `d`, `v` at the touch, centre-of-mass
     /// velocity `centre`), sampled, within the speed bound.
-    fn audit_orbit(&self, orbit: &Orbit, d: &Vec3, v: &Vec3, centre: &Vec3) -> Result<(), Error> {
-        let Some(s) = self.scatterer.as_ref() else {
-            return Ok(());
+    fn audit_orbit(
+        &self,
+        orbit: &Orbit,
+        vertices: &[Vertex],
+        d: &Vec3,
+        v: &Vec3,
+        centre: &Vec3,
+    ) -> Result<(), Error> {
+        let velocities: Vec<Vec3> = match self.scatterer.as_ref() {
+            Some(s) => (0..=32)
+                .map(|k| {
+                    s.state_at(orbit, d, v, orbit.duration * f64::from(k) / 32.0)
+                        .velocity
+                })
+                .collect(),
+            None => vertices.iter().map(|x| x.velocity).collect(),
         };
-        for k in 0..=32 {
-            let point = s.state_at(orbit, d, v, orbit.duration * f64::from(k) / 32.0);
-            let half = point.velocity * 0.5;
+        for velocity in velocities {
+            let half = velocity * 0.5;
             let fastest = (centre - half).norm().max((centre + half).norm());
             if fastest > self.speed_bound() {
                 return Err(Error::Internal(format!(
@@ -776,8 +910,14 @@ impl<C: Calendar> EventEngine<C> {
 
     /// The relative state of window `w`'s contact at now.
     pub(crate) fn window_point(&self, w: &Window) -> Option<OrbitPoint> {
+        let elapsed = self.now - w.start;
+        if self.stepped_pairs {
+            return self
+                .stepped_point(&w.separation, &w.velocity, &w.centre_velocity, elapsed)
+                .map(|(point, _)| point);
+        }
         let s = self.scatterer.as_ref()?;
-        Some(s.state_at(&w.orbit, &w.separation, &w.velocity, self.now - w.start))
+        Some(s.state_at(&w.orbit, &w.separation, &w.velocity, elapsed))
     }
 
     /// Puts `m` on the line through `pos` [m] with velocity `vel` [m/s] at
@@ -794,14 +934,13 @@ impl<C: Calendar> EventEngine<C> {
 
     /// Σ over open windows of (elastic energy now [J], virial so far [J s]).
     pub(crate) fn window_totals(&self) -> (f64, f64) {
-        let Some(s) = self.scatterer.as_ref() else {
-            return (0.0, 0.0);
-        };
+        let law = self.constants.pair;
         let mut total = (0.0, 0.0);
         for w in self.windows.iter().flatten() {
-            let p = s.state_at(&w.orbit, &w.separation, &w.velocity, self.now - w.start);
-            total.0 += s.energy(p.overlap);
-            total.1 += p.virial_so_far;
+            if let Some(p) = self.window_point(w) {
+                total.0 += law.energy(p.overlap);
+                total.1 += p.virial_so_far;
+            }
         }
         total
     }

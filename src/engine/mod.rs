@@ -18,6 +18,7 @@ pub mod exact;
 pub mod grid;
 mod prefetch;
 pub mod shells;
+pub mod stepped;
 pub mod summary;
 
 pub use event_loop::{ContactModel, ContactRecord, EventEngine, EventStatistics, HardScheme};
