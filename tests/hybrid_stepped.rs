@@ -1,0 +1,369 @@
+//! Stepped binary contacts (`engine.binary = "stepped"`, `engine::stepped`):
+//! an isolated pair integrated ahead at its touch ends where the resolved
+//! path's sub-steps take it (the same kick-drift-kick rule, to round-off),
+//! at every n_sub and impact parameter; a contact demoted inside its window
+//! continues as the resolved contact would; and gases run this way conserve
+//! momentum, keep every overlap inside an open contact, and agree with the
+//! resolved hybrid on pressure and contact rate within statistical error.
+
+use softgran::Vec3;
+use softgran::derived::Derived;
+use softgran::engine::{ContactModel, EventEngine};
+use softgran::material::Material;
+use softgran::scene::{Binary, Scene};
+use softgran::system::{Boundaries, System};
+
+/// Two spheres with relative speed `speed` [m/s] and impact parameter
+/// `offset` [m], 0.2 R apart along the line, in a large periodic box; and
+/// the time [s] they need to close the gap.
+fn pair(speed: f64, offset: f64) -> (System, f64) {
+    let constants = Material::default().constants();
+    let r = constants.radius;
+    let l = 40.0 * r;
+    let boundaries = Boundaries {
+        lengths: [l; 3],
+        periodic: [true; 3],
+        piston: None,
+    };
+    let gap = 0.2 * r;
+    let p1 = Vec3::new(0.3 * l, 0.5 * l, 0.5 * l);
+    let p2 = p1 + Vec3::new((4.0 * r * r - offset * offset).sqrt() + gap, offset, 0.0);
+    let system = System {
+        constants,
+        boundaries,
+        positions: vec![p1, p2],
+        velocities: vec![
+            Vec3::new(0.5 * speed, 0.1 * speed, 0.0),
+            Vec3::new(-0.5 * speed, 0.1 * speed, 0.0),
+        ],
+        time: 0.0,
+    };
+    (system, gap / speed)
+}
+
+fn engine(system: System, substeps: u32, binary: Binary) -> EventEngine {
+    let mut e: EventEngine = EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
+    e.set_binary(binary).unwrap();
+    e
+}
+
+fn relative(s: &System) -> (Vec3, Vec3) {
+    (
+        s.boundaries.minimum_image(s.positions[1] - s.positions[0]),
+        s.velocities[1] - s.velocities[0],
+    )
+}
+
+#[test]
+fn a_stepped_pair_ends_where_the_resolved_sub_steps_take_it() {
+    let r = Material::default().constants().radius;
+    for substeps in [5u32, 20, 50, 400] {
+        for offset_in_r in [0.0, 0.7, 1.6, 1.98] {
+            let (system, touch) = pair(1.0, offset_in_r * r);
+            let sigma = 4.0 * r;
+            let v0 = relative(&system).1;
+            let t_end = 1.5 * touch + 1e-3;
+            let mut stepped = engine(system.clone(), substeps, Binary::Stepped);
+            stepped.run_until(t_end).unwrap();
+            let mut resolved = engine(system, substeps, Binary::Resolved);
+            resolved.run_until(t_end).unwrap();
+            let case = format!("n_sub {substeps}, offset {offset_in_r} R");
+            let stats = stepped.statistics();
+            assert_eq!(stats.exact_contacts, 1, "{case}: taken through a window");
+            assert_eq!(stats.substeps, 0, "{case}: no cluster step");
+            assert!(resolved.statistics().substeps > 0, "{case}");
+            let (a, b) = (stepped.take_records(), resolved.take_records());
+            assert_eq!((a.len(), b.len()), (1, 1), "{case}");
+            let (a, b) = (a[0], b[0]);
+            let duration = b.end - b.start;
+            assert!((a.start - b.start).abs() < 1e-12 * b.start, "{case}");
+            assert!(
+                ((a.end - a.start) / duration - 1.0).abs() < 1e-9,
+                "{case}: duration {} vs {duration}",
+                a.end - a.start
+            );
+            assert!(
+                (a.peak_overlap / b.peak_overlap - 1.0).abs() < 1e-9,
+                "{case}: peak {} vs {}",
+                a.peak_overlap,
+                b.peak_overlap
+            );
+            assert!(
+                (stepped.virial() / resolved.virial() - 1.0).abs() < 1e-9,
+                "{case}: virial {} vs {}",
+                stepped.virial(),
+                resolved.virial()
+            );
+            let (sa, sb) = (stepped.snapshot(), resolved.snapshot());
+            let ((da, va), (db, vb)) = (relative(&sa), relative(&sb));
+            assert!(
+                (va - vb).norm() < 1e-11 * v0.norm(),
+                "{case}: {va:?} vs {vb:?}"
+            );
+            assert!((da - db).norm() < 1e-11 * sigma, "{case}");
+            // The centre of mass never felt anything.
+            let p = |s: &System| s.velocities[0] + s.velocities[1];
+            assert!((p(&sa) - p(&sb)).norm() < 1e-14 * v0.norm(), "{case}");
+        }
+    }
+}
+
+/// The outcome of the pair of [`pair`] (offset R/2) with `substeps`,
+/// demoted at `fraction` of its contact by a rescale to the same
+/// temperature (stepped) or rescaled there (resolved): (relative velocity
+/// after [m/s], duration [s], energy error [–]), checking on the way that
+/// inside the window the stepped snapshot is the resolved one.
+fn demoted(substeps: u32, fraction: f64, binary: Binary) -> (Vec3, f64, f64) {
+    let r = Material::default().constants().radius;
+    let (system, touch) = pair(1.0, 0.5 * r);
+    let e0 = system.kinetic_energy();
+    let t_end = 1.5 * touch + 1e-3;
+    let mut reference = engine(system.clone(), substeps, Binary::Resolved);
+    reference.run_until(t_end).unwrap();
+    let whole = reference.take_records()[0];
+    let middle = whole.start + fraction * (whole.end - whole.start);
+    let mut e = engine(system.clone(), substeps, binary);
+    e.run_until(middle).unwrap();
+    let mut r = engine(system, substeps, Binary::Resolved);
+    r.run_until(middle).unwrap();
+    let (s, sr) = (e.snapshot(), r.snapshot());
+    for k in 0..2 {
+        let dx = s.boundaries.minimum_image(s.positions[k] - sr.positions[k]);
+        assert!(
+            dx.norm() < 1e-12 * 4.0 * r_of(&s),
+            "{fraction}: position {k}"
+        );
+        assert!(
+            (s.velocities[k] - sr.velocities[k]).norm() < 1e-11,
+            "{fraction}: velocity {k}"
+        );
+    }
+    let (inside, resolved) = (e.elastic_energy(), r.elastic_energy());
+    assert!(inside > 0.0, "{fraction}: inside the contact");
+    assert!(
+        (inside / resolved - 1.0).abs() < 1e-9,
+        "{fraction}: elastic {inside:e} vs {resolved:e}"
+    );
+    // Switching to resolved pairs demotes every window: it finishes in
+    // cluster sub-steps from its current drift, cut at now.
+    e.set_binary(Binary::Resolved).unwrap();
+    if binary == Binary::Stepped {
+        assert_eq!(e.statistics().exact_demoted, 1, "{fraction}");
+    }
+    e.run_until(t_end).unwrap();
+    let records = e.take_records();
+    assert_eq!(records.len(), 1, "{fraction}");
+    assert!((records[0].start - whole.start).abs() < 1e-12 * whole.start);
+    let energy = e.snapshot().kinetic_energy() + e.elastic_energy();
+    (
+        relative(&e.snapshot()).1,
+        records[0].end - records[0].start,
+        energy / e0 - 1.0,
+    )
+}
+
+fn r_of(s: &System) -> f64 {
+    s.constants.radius
+}
+
+/// A demoted window continues as the resolved path's cluster at that
+/// instant: mid-drift, its next step at the end of the current drift, so the
+/// outcome is the resolved one to round-off (a cut of the drift instead
+/// would leave it at second order in dt/t_c, with a constant up to 50×
+/// the scheme's own error near the peak: notes/hybrid.md, "Session 13").
+#[test]
+fn a_demoted_stepped_contact_continues_like_the_resolved_one() {
+    for fraction in [0.05, 0.4123, 0.83] {
+        for substeps in [50u32, 400] {
+            let (va, da, ea) = demoted(substeps, fraction, Binary::Stepped);
+            let (vb, db, eb) = demoted(substeps, fraction, Binary::Resolved);
+            let case = format!("{fraction}, n_sub {substeps}");
+            assert!(
+                (va - vb).norm() < 1e-11 * vb.norm(),
+                "{case}: {va:?} vs {vb:?}"
+            );
+            assert!(
+                (da / db - 1.0).abs() < 1e-9,
+                "{case}: duration {da} vs {db}"
+            );
+            assert!(
+                (ea - eb).abs() < 1e-11,
+                "{case}: energy error {ea:e} vs {eb:e}"
+            );
+        }
+    }
+}
+
+fn gas_scene(n: usize, nu: f64, t_star: f64, seed: u64) -> (System, Derived) {
+    let text = format!(
+        "version = 1\n[box]\nn_particles = {n}\nvolume_fraction = {nu}\n[initial]\ntemperature_star = {t_star}\nseed = {seed}"
+    );
+    let scene = Scene::from_toml_str(&text, "stepped.toml", &[]).unwrap();
+    let d = Derived::new(&scene);
+    let system = softgran::init::initial_state(&scene, &d, "stepped.toml").unwrap();
+    (system, d)
+}
+
+/// At ν = 0.3, T* = 1e-6 a sixth of the touches have a third body near and
+/// a fifth of the windows open beside a cluster; a few are demoted. Every
+/// overlap in the box must belong to an open contact (a missed touch would
+/// let two free spheres pass through each other), momentum holds to
+/// round-off, and the energy error shrinks with n_sub as the resolved
+/// path's does. (Mutation: with the centre line's spread left out of the
+/// certificate, a touch comes at 0.9995 × 2R and the run stops with an
+/// internal error; with the stored line's margin left out, nothing here
+/// fails, as for exact windows: `notes/hybrid.md`, "Session 13".)
+#[test]
+fn stepped_gases_keep_every_overlap_in_an_open_contact() {
+    let (start, d) = gas_scene(500, 0.3, 1e-6, 11);
+    let mass = start.constants.mass;
+    let energy = |e: &EventEngine| e.snapshot().kinetic_energy() + e.elastic_energy();
+    let mut drifts = Vec::new();
+    for substeps in [50, 400] {
+        let mut e = engine(start.clone(), substeps, Binary::Stepped);
+        let (p0, e0) = (e.snapshot().momentum(), energy(&e));
+        for k in 1..=40 {
+            e.run_until(0.1 * k as f64 * d.mean_free_time).unwrap();
+            let s = e.snapshot();
+            let scale = mass * (3.0 * d.temperature).sqrt() * 500.0;
+            assert!((s.momentum() - p0).norm() < 1e-12 * scale, "momentum");
+            let (engine_side, geometric) = (e.elastic_energy(), s.overlap_energy());
+            assert!(
+                (geometric - engine_side).abs() <= 1e-9 * geometric.max(engine_side) + 1e-30,
+                "n_sub {substeps}, piece {k}: overlaps hold {geometric:e} J, open contacts {engine_side:e} J"
+            );
+        }
+        let stats = e.statistics().clone();
+        eprintln!(
+            "n_sub {substeps}: {} touches, {} stepped windows, {} beside a cluster, {} demoted, {} sub-steps",
+            stats.pair_touches,
+            stats.exact_contacts,
+            stats.exact_beside_cluster,
+            stats.exact_demoted,
+            stats.substeps
+        );
+        assert!(
+            stats.exact_contacts as f64 > 0.5 * stats.pair_touches as f64,
+            "most touches are isolated: {stats:?}"
+        );
+        assert!(
+            stats.exact_beside_cluster > 0 && stats.exact_demoted > 0,
+            "the paths under test must be taken: {stats:?}"
+        );
+        drifts.push((energy(&e) - e0).abs() / e0);
+    }
+    assert!(
+        drifts[1] < 0.2 * drifts[0] + 1e-12,
+        "energy error {:e} at n_sub 50, {:e} at 400",
+        drifts[0],
+        drifts[1]
+    );
+}
+
+/// Per block of one t_f after 2 t_f: (virial rate [J], contacts per second).
+fn blocks(nu: f64, t_star: f64, binary: Binary, blocks: usize) -> Vec<(f64, f64)> {
+    let (system, d) = gas_scene(2000, nu, t_star, 5);
+    let mut e = engine(system, 50, binary);
+    let t_f = d.mean_free_time;
+    e.run_until(2.0 * t_f).unwrap();
+    e.take_records();
+    let mut out = Vec::new();
+    for k in 0..blocks {
+        let (w0, t0) = (e.virial(), e.time());
+        e.run_until((3 + k) as f64 * t_f).unwrap();
+        let span = e.time() - t0;
+        let contacts = e.take_records().len() as f64;
+        out.push(((e.virial() - w0) / span, contacts / span));
+    }
+    out
+}
+
+fn mean_and_error(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// The same gas with stepped and with resolved pairs: the trajectories part
+/// at round-off, the statistics must not (3.5 standard errors, block
+/// averages over 10 t_f).
+#[test]
+fn stepped_and_resolved_pairs_agree_on_pressure_and_contact_rate() {
+    let (nu, t_star) = (0.2, 1e-6);
+    let a = blocks(nu, t_star, Binary::Stepped, 10);
+    let b = blocks(nu, t_star, Binary::Resolved, 10);
+    for (name, pick) in [("virial", 0usize), ("contact rate", 1)] {
+        let value = |x: &(f64, f64)| if pick == 0 { x.0 } else { x.1 };
+        let xa: Vec<f64> = a.iter().map(value).collect();
+        let xb: Vec<f64> = b.iter().map(value).collect();
+        let ((ma, ea), (mb, eb)) = (mean_and_error(&xa), mean_and_error(&xb));
+        let k = (ma - mb).abs() / (ea * ea + eb * eb).sqrt();
+        assert!(
+            k < 3.5,
+            "{name}: stepped {ma:e} ± {ea:e}, resolved {mb:e} ± {eb:e} ({k:.2} sigma)"
+        );
+    }
+}
+
+#[test]
+fn stepped_is_refused_outside_the_hybrid() {
+    let text = "version = 1\n[box]\nn_particles = 10\nvolume_fraction = 0.1\n[initial]\ntemperature_star = 1e-4\n[engine]\nmode = \"dem\"\nbinary = \"stepped\"";
+    let err = Scene::from_toml_str(text, "bad.toml", &[]).unwrap_err();
+    let message = err.to_string();
+    assert!(
+        message.contains("engine.binary")
+            && message.contains("bad.toml")
+            && message.contains("\"stepped\""),
+        "{message}"
+    );
+}
+
+/// A head-on pair along x touching at t ≈ 0.2 R / speed, and a third
+/// sphere at rest beside member 0 at `angle` [rad] from +x, `gap` peak
+/// overlaps beyond contact with member 0's position at the touch (the
+/// scene of `hybrid_exact.rs`, with stepped pairs).
+fn with_bystander(angle: f64, gap: f64, substeps: u32) -> (EventEngine, f64) {
+    let (mut system, touch) = pair(1.0, 0.0);
+    system.velocities = vec![Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)];
+    let constants = system.constants;
+    let sigma = 2.0 * constants.radius;
+    let peak = constants.pair.peak_overlap(1.0);
+    let at_touch = system.positions[0] + Vec3::new(0.5 * touch, 0.0, 0.0);
+    let offset = Vec3::new(angle.cos(), angle.sin(), 0.0) * (sigma + gap * peak);
+    system.positions.push(at_touch + offset);
+    system.velocities.push(Vec3::zeros());
+    (
+        engine(system, substeps, Binary::Stepped),
+        touch + 3.0 * constants.pair.duration(1.0),
+    )
+}
+
+/// The certificate sees the stepped path: a bystander 0.3 δ_m off beside
+/// the approach (90°) is never reached (member 0 moves along x by less than
+/// δ_m/2 and back), so the pair is stepped after the check against its
+/// vertices; one 0.1 δ_m off ahead of it (60°) is reached by the
+/// compression, so the pair is resolved and the bystander hit.
+#[test]
+fn a_close_bystander_is_checked_against_the_stepped_path() {
+    for substeps in [10u32, 50] {
+        let (mut e, t_end) = with_bystander(0.5 * std::f64::consts::PI, 0.3, substeps);
+        e.run_until(t_end).unwrap();
+        let s = e.statistics().clone();
+        assert_eq!(
+            (s.exact_contacts, s.exact_near_certified, s.substeps),
+            (1, 1, 0),
+            "n_sub {substeps}: {s:?}"
+        );
+        assert_eq!(e.snapshot().velocities[2], Vec3::zeros());
+        let (mut e, t_end) = with_bystander(std::f64::consts::PI / 3.0, 0.1, substeps);
+        e.run_until(t_end).unwrap();
+        let s = e.statistics().clone();
+        assert_eq!(s.exact_contacts, 0, "n_sub {substeps}: {s:?}");
+        assert!(s.substeps > 0);
+        assert!(
+            e.snapshot().velocities[2].norm() > 0.0,
+            "n_sub {substeps}: the bystander was hit"
+        );
+    }
+}
