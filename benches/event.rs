@@ -13,8 +13,10 @@
 //!   and the throughput is counted in particle·t_f, so `elem/s` is the
 //!   inverse of the cost per particle per mean free time. The cost per
 //!   contact and the hybrid/hard ratio are printed at the end. The hybrid
-//!   runs twice: isolated pairs resolved (`hybrid_nsub50`) and taken by
-//!   their exact outcome (`hybrid_exact`, `engine.binary = "exact"`).
+//!   runs three times: isolated pairs resolved (`hybrid_nsub50`), taken by
+//!   their exact outcome (`hybrid_exact`, `engine.binary = "exact"`), and
+//!   stepped ahead at the touch (`hybrid_stepped`, `engine.binary =
+//!   "stepped"`).
 //!
 //! Seeded scenes (seed 11), flat sampling, 10 samples: the whole bench takes
 //! a few minutes. Run:
@@ -27,7 +29,7 @@ use criterion::{Criterion, SamplingMode, Throughput};
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
 use softgran::event::{Calendar, LazyHeap, ParticleMinima};
-use softgran::scene::Scene;
+use softgran::scene::{Binary, Scene};
 use softgran::system::System;
 
 const PARTICLES: usize = 32_000;
@@ -146,13 +148,13 @@ fn hybrid_case(
     c: &mut Criterion,
     t_star: f64,
     model: ContactModel,
-    exact: bool,
+    binary: Binary,
     tally: &mut Tally,
 ) {
     let (derived, system) = scene(0.1, "hybrid", t_star);
     let t_f = derived.mean_free_time;
     let mut engine: EventEngine = EventEngine::new(system, model).expect("engine");
-    engine.set_exact_pairs(exact).expect("engine");
+    engine.set_binary(binary).expect("engine");
     let span = match model {
         ContactModel::Hard => HARD_SPAN,
         ContactModel::Hybrid { .. } => HYBRID_SPAN,
@@ -161,8 +163,11 @@ fn hybrid_case(
     drop(engine.take_records());
     let name = match model {
         ContactModel::Hard => "hard",
-        ContactModel::Hybrid { .. } if exact => "hybrid_exact",
-        ContactModel::Hybrid { .. } => "hybrid_nsub50",
+        ContactModel::Hybrid { .. } => match binary {
+            Binary::Resolved => "hybrid_nsub50",
+            Binary::Exact => "hybrid_exact",
+            Binary::Stepped => "hybrid_stepped",
+        },
     };
     let mut group = c.benchmark_group(format!("hybrid/T*={t_star:e}"));
     group
@@ -199,21 +204,12 @@ fn hybrid(c: &mut Criterion) -> Vec<String> {
         let mut hard = Tally::default();
         let mut soft = Tally::default();
         let mut exact = Tally::default();
-        hybrid_case(c, t_star, ContactModel::Hard, false, &mut hard);
-        hybrid_case(
-            c,
-            t_star,
-            ContactModel::Hybrid { substeps: 50 },
-            false,
-            &mut soft,
-        );
-        hybrid_case(
-            c,
-            t_star,
-            ContactModel::Hybrid { substeps: 50 },
-            true,
-            &mut exact,
-        );
+        let mut stepped = Tally::default();
+        let soft_model = ContactModel::Hybrid { substeps: 50 };
+        hybrid_case(c, t_star, ContactModel::Hard, Binary::Resolved, &mut hard);
+        hybrid_case(c, t_star, soft_model, Binary::Resolved, &mut soft);
+        hybrid_case(c, t_star, soft_model, Binary::Exact, &mut exact);
+        hybrid_case(c, t_star, soft_model, Binary::Stepped, &mut stepped);
         let per_tf = |t: &Tally| t.cpu_seconds / t.particle_free_times * 1e9;
         let per_contact = |t: &Tally| t.cpu_seconds / t.contacts as f64 * 1e6;
         lines.push(format!(
@@ -229,14 +225,16 @@ fn hybrid(c: &mut Criterion) -> Vec<String> {
             hard.cpu_seconds / hard.seconds,
             soft.cpu_seconds / soft.seconds,
         ));
-        lines.push(format!(
-            "nu = 0.1, T* = {t_star:e}, engine.binary = \"exact\": {:.0} ns per particle per t_f, \
-             {:.2} µs per contact; exact / hard = {:.2} (per t_f); on-CPU {:.2}",
-            per_tf(&exact),
-            per_contact(&exact),
-            per_tf(&exact) / per_tf(&hard),
-            exact.cpu_seconds / exact.seconds,
-        ));
+        for (name, t) in [("exact", &exact), ("stepped", &stepped)] {
+            lines.push(format!(
+                "nu = 0.1, T* = {t_star:e}, engine.binary = \"{name}\": {:.0} ns per particle per t_f, \
+                 {:.2} µs per contact; {name} / hard = {:.2} (per t_f); on-CPU {:.2}",
+                per_tf(t),
+                per_contact(t),
+                per_tf(t) / per_tf(&hard),
+                t.cpu_seconds / t.seconds,
+            ));
+        }
     }
     lines
 }

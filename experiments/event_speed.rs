@@ -38,8 +38,9 @@
 //! the same scene (`--densities`, default 0.1; T* = 1e-8 and 1e-4, `--sizes`,
 //! one process per (ν, T*)), as cost per particle per mean free time and per
 //! contact; `cost / hard` is the ratio of on-CPU times. `--modes
-//! hard,resolved,exact` picks the rows: hard mode, the hybrid with isolated
-//! pairs in sub-steps, and with `engine.binary = "exact"`. `--interleave K`
+//! hard,resolved,exact,stepped` picks the rows: hard mode, the hybrid with
+//! isolated pairs in sub-steps, with `engine.binary = "exact"`, and with
+//! `engine.binary = "stepped"`. `--interleave K`
 //! runs the chosen modes side by side in one process instead, alternating
 //! K rounds of 8/K t_f each, and reports each mode's cost over the first
 //! mode's (the machine's speed drifts between runs; alternation cancels it).
@@ -52,7 +53,7 @@ use std::time::Instant;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine, HardScheme};
 use softgran::event::{Calendar, LazyHeap, ParticleMinima};
-use softgran::scene::Scene;
+use softgran::scene::{Binary, Scene};
 use softgran::system::System;
 
 #[global_allocator]
@@ -231,13 +232,14 @@ fn run_scene(n: usize, nu: f64, melt: u64, measure: u64, calendars: &[String], s
 
 /// Hybrid (n_sub = 50) and hard mode on one scene, advanced by `span` mean
 /// free times each after `warm` untimed ones.
-/// The modes of the hybrid table: (name, model, exact isolated pairs).
-fn hybrid_modes() -> [(&'static str, ContactModel, bool); 3] {
+/// The modes of the hybrid table: (name, model, isolated pairs).
+fn hybrid_modes() -> [(&'static str, ContactModel, Binary); 4] {
     let soft = ContactModel::Hybrid { substeps: 50 };
     [
-        ("hard", ContactModel::Hard, false),
-        ("resolved", soft, false),
-        ("exact", soft, true),
+        ("hard", ContactModel::Hard, Binary::Resolved),
+        ("resolved", soft, Binary::Resolved),
+        ("exact", soft, Binary::Exact),
+        ("stepped", soft, Binary::Stepped),
     ]
 }
 
@@ -259,11 +261,11 @@ fn run_interleaved(
     let t_f = derived.mean_free_time;
     let all = hybrid_modes();
     let mut engines: Vec<(&str, EventEngine)> = Vec::new();
-    for (key, model, exact) in all {
+    for (key, model, binary) in all {
         if modes.iter().any(|m| m == key) {
             let mut e: EventEngine =
                 EventEngine::with_scheme(system.clone(), model, scheme(nu)).expect("engine");
-            e.set_exact_pairs(exact).expect("hybrid engine");
+            e.set_binary(binary).expect("hybrid engine");
             e.run_until(e.time() + warm * t_f).expect("warm");
             drop(e.take_records());
             engines.push((key, e));
@@ -309,13 +311,14 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
     );
     let mut hard_cost = f64::NAN;
     let all = hybrid_modes();
-    for (key, model, exact) in all {
+    for (key, model, binary) in all {
         if !modes.iter().any(|m| m == key) {
             continue;
         }
+        let exact = binary != Binary::Resolved;
         let mut engine: EventEngine =
             EventEngine::with_scheme(system.clone(), model, scheme(nu)).expect("engine");
-        engine.set_exact_pairs(exact).expect("hybrid engine");
+        engine.set_binary(binary).expect("hybrid engine");
         if model != ContactModel::Hard {
             eprintln!(
                 "# {key}: drift margin {:.4} x 2R",
@@ -341,6 +344,9 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         let per_particle_tf = wall / (n as f64 * span);
         let name = match model {
             ContactModel::Hard => "hard",
+            ContactModel::Hybrid { .. } if binary == Binary::Stepped => {
+                "hybrid n_sub=50, binary stepped"
+            }
             ContactModel::Hybrid { .. } if exact => "hybrid n_sub=50, binary exact",
             ContactModel::Hybrid { .. } => "hybrid n_sub=50",
         };

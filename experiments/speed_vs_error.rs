@@ -21,7 +21,9 @@
 //! times and takes each point's median cost: the machine's speed drifts
 //! within minutes, and one sequential pass measures the drift as much as the
 //! codes. The repeats must agree on every observable (same seed), or the run
-//! stops.
+//! stops. `--binary stepped` runs the hybrid with `engine.binary =
+//! "stepped"` (isolated pairs integrated ahead by the same rule: the same
+//! per-contact errors, another cost).
 
 use std::path::PathBuf;
 
@@ -42,6 +44,12 @@ struct Args {
     /// Runs of every (mode, knob) point, alternated; the cost is their median.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=20))]
     repeats: u32,
+    /// The hybrid's isolated pairs: `resolved` (cluster sub-steps, the
+    /// default) or `stepped` (the same rule integrated ahead at the touch,
+    /// `engine.binary = "stepped"`: the same per-contact error). `exact` has
+    /// no error to put on this axis and is refused.
+    #[arg(long, default_value = "resolved", value_parser = ["resolved", "stepped"])]
+    binary: String,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "results/speed_vs_error")]
     out: PathBuf,
@@ -112,6 +120,7 @@ fn main() {
             format!("initial.temperature_star={t_star}"),
             "run.equilibrate={ free_times = 2 }".to_string(),
             format!("run.duration={{ free_times = {free_times} }}"),
+            format!("engine.binary={}", args.binary),
         ];
         let scene = Scene::from_toml_str("version = 1", "<speed_vs_error>", &overrides)
             .unwrap_or_else(|e| fail(e.into()));
