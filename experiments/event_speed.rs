@@ -366,13 +366,14 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         if exact {
             let per = |x: u64| x as f64 / d.pair_touches as f64 * 100.0;
             eprintln!(
-                "# {key}: per 100 touches not exact: cluster {:.2}, margin {:.2}, crowded {:.2}, window {:.2}, wall {:.2}, path {:.2}; demoted {:.2}; exact beside a cluster {:.2}",
+                "# {key}: per 100 touches not exact: cluster {:.2}, margin {:.2}, crowded {:.2}, window {:.2}, wall {:.2}, path {:.2}, orbit {:.2}; demoted {:.2}; exact beside a cluster {:.2}",
                 per(d.exact_refused_cluster),
                 per(d.exact_refused_margin),
                 per(d.exact_refused_crowded),
                 per(d.exact_refused_window),
                 per(d.exact_refused_wall),
                 per(d.exact_refused_path),
+                per(d.exact_refused_orbit),
                 per(d.exact_demoted),
                 per(d.exact_beside_cluster),
             );

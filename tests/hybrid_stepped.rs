@@ -60,7 +60,7 @@ fn a_stepped_pair_ends_where_the_resolved_sub_steps_take_it() {
     for substeps in [5u32, 20, 50, 400] {
         for offset_in_r in [0.0, 0.7, 1.6, 1.98] {
             let (system, touch) = pair(1.0, offset_in_r * r);
-            let sigma = 4.0 * r;
+            let sigma = 2.0 * r;
             let v0 = relative(&system).1;
             let t_end = 1.5 * touch + 1e-3;
             let mut stepped = engine(system.clone(), substeps, Binary::Stepped);
@@ -108,62 +108,61 @@ fn a_stepped_pair_ends_where_the_resolved_sub_steps_take_it() {
     }
 }
 
-/// The outcome of the pair of [`pair`] (offset R/2) with `substeps`,
-/// demoted at `fraction` of its contact by a rescale to the same
-/// temperature (stepped) or rescaled there (resolved): (relative velocity
-/// after [m/s], duration [s], energy error [–]), checking on the way that
-/// inside the window the stepped snapshot is the resolved one.
-fn demoted(substeps: u32, fraction: f64, binary: Binary) -> (Vec3, f64, f64) {
+/// The outcome of the pair of [`pair`] (offset R/2) with `substeps`: the
+/// resolved run through the whole contact, and the stepped one demoted at
+/// `fraction` of it by a switch to resolved pairs; each as (relative
+/// velocity after [m/s], duration [s], energy error [–]). Checks on the way
+/// that inside the window the stepped state is the resolved one.
+fn demoted(substeps: u32, fraction: f64) -> [(Vec3, f64, f64); 2] {
     let r = Material::default().constants().radius;
+    let sigma = 2.0 * r;
     let (system, touch) = pair(1.0, 0.5 * r);
     let e0 = system.kinetic_energy();
     let t_end = 1.5 * touch + 1e-3;
+    // (Also the contact's record.)
+    let outcome = |e: &mut EventEngine| {
+        let records = e.take_records();
+        assert_eq!(records.len(), 1, "{fraction}");
+        let energy = e.snapshot().kinetic_energy() + e.elastic_energy();
+        let state = (
+            relative(&e.snapshot()).1,
+            records[0].end - records[0].start,
+            energy / e0 - 1.0,
+        );
+        (state, records[0])
+    };
     let mut reference = engine(system.clone(), substeps, Binary::Resolved);
     reference.run_until(t_end).unwrap();
-    let whole = reference.take_records()[0];
+    let (resolved, whole) = outcome(&mut reference);
     let middle = whole.start + fraction * (whole.end - whole.start);
-    let mut e = engine(system.clone(), substeps, binary);
+    let mut e = engine(system.clone(), substeps, Binary::Stepped);
     e.run_until(middle).unwrap();
     let mut r = engine(system, substeps, Binary::Resolved);
     r.run_until(middle).unwrap();
     let (s, sr) = (e.snapshot(), r.snapshot());
     for k in 0..2 {
         let dx = s.boundaries.minimum_image(s.positions[k] - sr.positions[k]);
-        assert!(
-            dx.norm() < 1e-12 * 4.0 * r_of(&s),
-            "{fraction}: position {k}"
-        );
+        assert!(dx.norm() < 1e-12 * sigma, "{fraction}: position {k}");
         assert!(
             (s.velocities[k] - sr.velocities[k]).norm() < 1e-11,
             "{fraction}: velocity {k}"
         );
     }
-    let (inside, resolved) = (e.elastic_energy(), r.elastic_energy());
+    let (inside, elastic) = (e.elastic_energy(), r.elastic_energy());
     assert!(inside > 0.0, "{fraction}: inside the contact");
     assert!(
-        (inside / resolved - 1.0).abs() < 1e-9,
-        "{fraction}: elastic {inside:e} vs {resolved:e}"
+        (inside / elastic - 1.0).abs() < 1e-9,
+        "{fraction}: elastic {inside:e} vs {elastic:e}"
     );
     // Switching to resolved pairs demotes every window: it finishes in
-    // cluster sub-steps from its current drift, cut at now.
+    // cluster sub-steps from its current drift.
     e.set_binary(Binary::Resolved).unwrap();
-    if binary == Binary::Stepped {
-        assert_eq!(e.statistics().exact_demoted, 1, "{fraction}");
-    }
+    assert_eq!(e.statistics().exact_demoted, 1, "{fraction}");
+    assert_eq!(e.statistics().exact_contacts, 1, "{fraction}");
     e.run_until(t_end).unwrap();
-    let records = e.take_records();
-    assert_eq!(records.len(), 1, "{fraction}");
-    assert!((records[0].start - whole.start).abs() < 1e-12 * whole.start);
-    let energy = e.snapshot().kinetic_energy() + e.elastic_energy();
-    (
-        relative(&e.snapshot()).1,
-        records[0].end - records[0].start,
-        energy / e0 - 1.0,
-    )
-}
-
-fn r_of(s: &System) -> f64 {
-    s.constants.radius
+    let (stepped, record) = outcome(&mut e);
+    assert!((record.start - whole.start).abs() < 1e-12 * whole.start);
+    [stepped, resolved]
 }
 
 /// A demoted window continues as the resolved path's cluster at that
@@ -175,8 +174,7 @@ fn r_of(s: &System) -> f64 {
 fn a_demoted_stepped_contact_continues_like_the_resolved_one() {
     for fraction in [0.05, 0.4123, 0.83] {
         for substeps in [50u32, 400] {
-            let (va, da, ea) = demoted(substeps, fraction, Binary::Stepped);
-            let (vb, db, eb) = demoted(substeps, fraction, Binary::Resolved);
+            let [(va, da, ea), (vb, db, eb)] = demoted(substeps, fraction);
             let case = format!("{fraction}, n_sub {substeps}");
             assert!(
                 (va - vb).norm() < 1e-11 * vb.norm(),
@@ -261,8 +259,8 @@ fn stepped_gases_keep_every_overlap_in_an_open_contact() {
 }
 
 /// Per block of one t_f after 2 t_f: (virial rate [J], contacts per second).
-fn blocks(nu: f64, t_star: f64, binary: Binary, blocks: usize) -> Vec<(f64, f64)> {
-    let (system, d) = gas_scene(2000, nu, t_star, 5);
+fn blocks(nu: f64, t_star: f64, binary: Binary, seed: u64, blocks: usize) -> Vec<(f64, f64)> {
+    let (system, d) = gas_scene(2000, nu, t_star, seed);
     let mut e = engine(system, 50, binary);
     let t_f = d.mean_free_time;
     e.run_until(2.0 * t_f).unwrap();
@@ -285,14 +283,14 @@ fn mean_and_error(x: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
-/// The same gas with stepped and with resolved pairs: the trajectories part
-/// at round-off, the statistics must not (3.5 standard errors, block
-/// averages over 10 t_f).
+/// The gas with stepped and with resolved pairs, from independent starts
+/// (seeds 5 and 6, so the two means are independent): the statistics agree
+/// within 3.5 combined standard errors (block averages over 10 t_f).
 #[test]
 fn stepped_and_resolved_pairs_agree_on_pressure_and_contact_rate() {
     let (nu, t_star) = (0.2, 1e-6);
-    let a = blocks(nu, t_star, Binary::Stepped, 10);
-    let b = blocks(nu, t_star, Binary::Resolved, 10);
+    let a = blocks(nu, t_star, Binary::Stepped, 5, 10);
+    let b = blocks(nu, t_star, Binary::Resolved, 6, 10);
     for (name, pick) in [("virial", 0usize), ("contact rate", 1)] {
         let value = |x: &(f64, f64)| if pick == 0 { x.0 } else { x.1 };
         let xa: Vec<f64> = a.iter().map(value).collect();
@@ -359,7 +357,11 @@ fn a_close_bystander_is_checked_against_the_stepped_path() {
         let (mut e, t_end) = with_bystander(std::f64::consts::PI / 3.0, 0.1, substeps);
         e.run_until(t_end).unwrap();
         let s = e.statistics().clone();
-        assert_eq!(s.exact_contacts, 0, "n_sub {substeps}: {s:?}");
+        assert_eq!(
+            (s.exact_contacts, s.exact_refused_path),
+            (0, 1),
+            "n_sub {substeps}: refused by the path check: {s:?}"
+        );
         assert!(s.substeps > 0);
         assert!(
             e.snapshot().velocities[2].norm() > 0.0,

@@ -161,6 +161,23 @@ pub(crate) struct QuietState {
     wall_impulse: f64,
 }
 
+/// The time [s] a pair contact's sub-step is 1/n_sub of: its Hertz
+/// duration `duration` [s] at normal impact speed `impact_speed` [m/s], at
+/// most 2·`sigma`·v_n/|v₁₂|² for relative speed `relative_speed` [m/s]
+/// (see [`EventEngine::contact`]).
+pub(crate) fn pair_time_scale(
+    duration: f64,
+    sigma: f64,
+    impact_speed: f64,
+    relative_speed: f64,
+) -> f64 {
+    if relative_speed > 0.0 {
+        duration.min(2.0 * sigma * impact_speed / (relative_speed * relative_speed))
+    } else {
+        duration
+    }
+}
+
 /// Sub-steps of a quiet cluster integrated ahead, without calendar events.
 ///
 /// While a simple cluster is quiet nothing but its watched neighbours can
@@ -275,13 +292,13 @@ impl<C: Calendar> EventEngine<C> {
         size: usize,
     ) -> Contact {
         let t = self.now;
-        let mut time_scale = self.law(partner).duration(impact_speed);
-        if let Partner::Particle(_) = partner {
-            if relative_speed > 0.0 {
-                time_scale = time_scale
-                    .min(2.0 * self.sigma * impact_speed / (relative_speed * relative_speed));
+        let duration = self.law(partner).duration(impact_speed);
+        let time_scale = match partner {
+            Partner::Particle(_) => {
+                pair_time_scale(duration, self.sigma, impact_speed, relative_speed)
             }
-        }
+            Partner::Wall(_) => duration,
+        };
         Contact {
             a,
             partner,

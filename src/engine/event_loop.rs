@@ -190,6 +190,10 @@ pub struct EventStatistics {
     pub exact_refused_wall: u64,
     /// ... a near neighbour the true path could reach (`path_clear`).
     pub exact_refused_path: u64,
+    /// ... no orbit from the binary operator: not approaching or not finite,
+    /// or a stepped contact that would take more than 16 n_sub + 16
+    /// sub-steps, or n_sub above 100 000 (its kicks are kept in memory).
+    pub exact_refused_orbit: u64,
     /// Largest cluster seen \[particles].
     pub largest_cluster: u64,
     /// Popped events whose re-check failed (receding pair, dissolved cluster).
@@ -243,6 +247,7 @@ impl EventStatistics {
             exact_refused_window: d(self.exact_refused_window, earlier.exact_refused_window),
             exact_refused_wall: d(self.exact_refused_wall, earlier.exact_refused_wall),
             exact_refused_path: d(self.exact_refused_path, earlier.exact_refused_path),
+            exact_refused_orbit: d(self.exact_refused_orbit, earlier.exact_refused_orbit),
             largest_cluster: self.largest_cluster,
             rejected: d(self.rejected, earlier.rejected),
             handed_back: d(self.handed_back, earlier.handed_back),
@@ -1997,7 +2002,17 @@ impl<C: Calendar> EventEngine<C> {
                     .is_some_and(|c| c.scheduled == event.time);
                 if valid {
                     self.finish_plan(cluster)?;
-                    self.step_cluster(cluster, event.time)
+                    // A step before the drift's end is a demoted stepped
+                    // contact's (`exact::demote`): its members are mid-drift
+                    // on the resolved grid, so the drift is only predicted.
+                    let resume = self.clusters[cluster as usize]
+                        .as_ref()
+                        .is_some_and(|c| event.time < c.next_step);
+                    if resume {
+                        self.predict_cluster(cluster, event.time)
+                    } else {
+                        self.step_cluster(cluster, event.time)
+                    }
                 } else {
                     self.stats.rejected += 1;
                     Ok(())

@@ -167,6 +167,12 @@ struct WindowOrbit {
     fastest: f64,
 }
 
+/// The end [s] of the drift a stepped contact (touch at `start` [s]) is in
+/// at `now` [s], after `kick`: never before now.
+fn contact_end_of_drift(now: f64, start: f64, kick: &Vertex) -> f64 {
+    (start + kick.elapsed + kick.dt).max(now)
+}
+
 /// Outcome of the certificate scan of one member.
 enum Scan {
     Clear,
@@ -201,7 +207,10 @@ impl<C: Calendar> EventEngine<C> {
         let taken = self.window_orbit(d, v, &centre, &mut vertices);
         let result = match taken {
             Some(path) => self.try_window(i, j, d, v, (pi, pj, centre), &path, &vertices),
-            None => Ok(false),
+            None => {
+                self.stats.exact_refused_orbit += 1;
+                Ok(false)
+            }
         };
         self.scratch.vertices = vertices;
         result
@@ -824,12 +833,14 @@ impl<C: Calendar> EventEngine<C> {
             // next step is the end of the current drift (no cut: a drift cut
             // short leaves the members where the full half-kick took them,
             // an error second order in dt but with a large constant near the
-            // peak, notes/hybrid.md "Session 13"). The drift is predicted now
-            // (or goes quiet), as at a step.
+            // peak, notes/hybrid.md "Session 13"); not before now, which
+            // the relative and the absolute clocks may round to either side
+            // of. The event at now only predicts that drift (see
+            // `EventEngine::process`): demotions happen inside other
+            // predictions and steps, which must not be re-entered.
             if let Some(c) = self.clusters[slot as usize].as_mut() {
-                c.next_step = w.start + kick.elapsed + kick.dt;
+                c.next_step = contact_end_of_drift(now, w.start, &kick);
             }
-            return self.predict_cluster(slot, now);
         }
         self.schedule(slot, now)
     }

@@ -24,7 +24,7 @@
 //! centre-line spread) and from the post-contact line (the stored line's
 //! margin), and the largest relative speed.
 
-use super::cluster::{DRIFT_GUARD, STABILITY_GUARD};
+use super::cluster::{DRIFT_GUARD, STABILITY_GUARD, pair_time_scale};
 use super::event_loop::{ContactModel, EventEngine};
 use crate::Vec3;
 use crate::event::Calendar;
@@ -77,13 +77,19 @@ pub(crate) struct Stepped {
 /// needs more (guards binding all the way) is left to the resolved path.
 const MOST_STEPS_PER_SUBSTEP: usize = 16;
 
+/// Largest n_sub for which contacts are stepped ahead [–]: above it the
+/// kicks kept in memory (112 B each, up to 16 n_sub + 16) would grow without
+/// bound with a user's setting, and the contact is resolved instead.
+const MOST_SUBSTEPS: u32 = 100_000;
+
 impl<C: Calendar> EventEngine<C> {
     /// Integrates the isolated contact of a free pair touching at relative
     /// position `d` [m] and velocity `u` [m/s] (approaching), centre-of-mass
     /// velocity `centre` [m/s], with the resolved path's rule, writing every
     /// kick into `vertices` (cleared first). `None` if the pair does not
     /// approach, the input is not finite, or the contact would take more
-    /// than `MOST_STEPS_PER_SUBSTEP` · n_sub sub-steps.
+    /// than `MOST_STEPS_PER_SUBSTEP` · n_sub + 16 sub-steps, or n_sub is
+    /// above `MOST_SUBSTEPS`.
     pub(crate) fn step_pair(
         &self,
         d: &Vec3,
@@ -95,6 +101,9 @@ impl<C: Calendar> EventEngine<C> {
         let ContactModel::Hybrid { substeps } = self.model else {
             return None;
         };
+        if substeps > MOST_SUBSTEPS {
+            return None;
+        }
         let n_sub = f64::from(substeps);
         let law = self.constants.pair;
         let (sigma, mass) = (self.sigma, self.constants.mass);
@@ -105,9 +114,7 @@ impl<C: Calendar> EventEngine<C> {
             return None;
         }
         // `cluster::contact`: the time scale, over n_sub.
-        let time_scale = law
-            .duration(normal_speed)
-            .min(2.0 * sigma * normal_speed / (speed * speed));
+        let time_scale = pair_time_scale(law.duration(normal_speed), sigma, normal_speed, speed);
         let dt_contact = time_scale / n_sub;
         let most = MOST_STEPS_PER_SUBSTEP * substeps as usize + 16;
         // Guards as in `cluster::quiet_run`: evaluated only where they can
@@ -117,7 +124,7 @@ impl<C: Calendar> EventEngine<C> {
         let guard2 = SURE * (STABILITY_GUARD * STABILITY_GUARD) / (stiff_dt * stiff_dt);
         let drift2 = SURE * (drift * drift);
         let stiffness_3 = 3.0 * law.stiffness / mass;
-        let (centre2, stiffness) = (centre.norm_squared(), law.stiffness);
+        let stiffness = law.stiffness;
         let (mut r, mut v) = (*d, *u);
         let (mut t, mut last_kick) = (0.0f64, 0.0f64);
         let (mut peak, mut virial) = (0.0f64, 0.0f64);
@@ -139,16 +146,17 @@ impl<C: Calendar> EventEngine<C> {
             let force = stiffness * overlap.max(0.0) * root;
             peak = peak.max(overlap);
             // Sub-step and guards, with the members' own pre-kick speeds
-            // |V ∓ v/2|² = |V|² ∓ V·v + |v|²/4.
+            // |V ∓ v/2|.
             let mut dt = dt_contact;
             let omega2 = stiffness_3 * root;
             if omega2 >= guard2 {
                 dt = dt.min(STABILITY_GUARD / (n_sub * omega2.sqrt()));
             }
-            let (cross, v2) = (centre.dot(&v), v.norm_squared());
-            let slower = centre2 - cross + 0.25 * v2;
-            let faster = centre2 + cross + 0.25 * v2;
-            for s2 in [slower, faster] {
+            let half = v * 0.5;
+            for s2 in [
+                (centre - half).norm_squared(),
+                (centre + half).norm_squared(),
+            ] {
                 if s2 > 0.0 && s2 * (dt * dt) >= drift2 {
                     dt = dt.min(drift / s2.sqrt());
                 }
