@@ -1,7 +1,7 @@
 #!/bin/bash
 # hybrid_instructions.sh BINARY NU TSTAR MODE [N]: instructions of the event
 # loop (`run_until`, inclusive: set-up and melt excluded) of one
-# `event_speed --child --hybrid` table row (MODE: hard, resolved or exact;
+# `event_speed --child --hybrid` table row (MODE: hard, resolved, exact or stepped;
 # N default 32 000), counted by callgrind: deterministic whatever the load.
 b=$1; nu=$2; t=$3; mode=$4; n=${5:-32000}
 valgrind --tool=callgrind --toggle-collect='*run_until*' --callgrind-out-file=/dev/null \
