@@ -3,10 +3,12 @@
 //! second-order convergence in the number of sub-steps; touch and
 //! separation at zero overlap.
 
+mod common_hybrid;
+
+use common_hybrid::pair_in_box;
 use softgran::Vec3;
 use softgran::engine::{ContactModel, EventEngine};
 use softgran::material::Material;
-use softgran::system::{Boundaries, System};
 
 pub struct Binary {
     pub duration_error: f64,
@@ -18,34 +20,16 @@ pub struct Binary {
 /// Two spheres approaching at relative speed `speed` [m/s] with impact
 /// parameter `offset` [m].
 pub fn binary(substeps: u32, speed: f64, offset: f64) -> Binary {
-    let material = Material::default();
-    let constants = material.constants();
-    let r = constants.radius;
-    let l = 40.0 * r;
-    let boundaries = Boundaries {
-        lengths: [l; 3],
-        periodic: [true; 3],
-        piston: None,
-    };
-    let gap = 0.2 * r;
-    let p1 = Vec3::new(0.3 * l, 0.5 * l, 0.5 * l);
-    let p2 = p1 + Vec3::new((4.0 * r * r - offset * offset).sqrt() + gap, offset, 0.0);
-    let system = System {
-        constants,
-        boundaries,
-        positions: vec![p1, p2],
-        velocities: vec![
-            Vec3::new(0.5 * speed, 0.0, 0.0),
-            Vec3::new(-0.5 * speed, 0.0, 0.0),
-        ],
-        time: 0.0,
-    };
+    let (system, touch) = pair_in_box(speed, offset, 0.0);
+    let constants = system.constants;
+    let (p1, p2) = (system.positions[0], system.positions[1]);
+    let gap = touch * speed;
     let normal = (p2 - p1 - Vec3::new(gap, 0.0, 0.0)).normalize();
     let v_n = speed * normal.x;
     let exact = constants.pair.duration(v_n);
     let mut engine: EventEngine =
         EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
-    engine.run_until(gap / speed * 1.5 + 3.0 * exact).unwrap();
+    engine.run_until(touch * 1.5 + 3.0 * exact).unwrap();
     let records = engine.take_records();
     assert_eq!(records.len(), 1, "one contact");
     let rec = records[0];

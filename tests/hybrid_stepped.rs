@@ -6,52 +6,25 @@
 //! momentum, keep every overlap inside an open contact, and agree with the
 //! resolved hybrid on pressure and contact rate within statistical error.
 
+mod common_hybrid;
+
+use common_hybrid::{pair_in_box, relative};
 use softgran::Vec3;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
 use softgran::material::Material;
 use softgran::scene::{Binary, Scene};
-use softgran::system::{Boundaries, System};
+use softgran::system::System;
 
-/// Two spheres with relative speed `speed` [m/s] and impact parameter
-/// `offset` [m], 0.2 R apart along the line, in a large periodic box; and
-/// the time [s] they need to close the gap.
+/// The pair of [`pair_in_box`], drifting sideways at a tenth of its speed.
 fn pair(speed: f64, offset: f64) -> (System, f64) {
-    let constants = Material::default().constants();
-    let r = constants.radius;
-    let l = 40.0 * r;
-    let boundaries = Boundaries {
-        lengths: [l; 3],
-        periodic: [true; 3],
-        piston: None,
-    };
-    let gap = 0.2 * r;
-    let p1 = Vec3::new(0.3 * l, 0.5 * l, 0.5 * l);
-    let p2 = p1 + Vec3::new((4.0 * r * r - offset * offset).sqrt() + gap, offset, 0.0);
-    let system = System {
-        constants,
-        boundaries,
-        positions: vec![p1, p2],
-        velocities: vec![
-            Vec3::new(0.5 * speed, 0.1 * speed, 0.0),
-            Vec3::new(-0.5 * speed, 0.1 * speed, 0.0),
-        ],
-        time: 0.0,
-    };
-    (system, gap / speed)
+    pair_in_box(speed, offset, 0.1)
 }
 
 fn engine(system: System, substeps: u32, binary: Binary) -> EventEngine {
     let mut e: EventEngine = EventEngine::new(system, ContactModel::Hybrid { substeps }).unwrap();
     e.set_binary(binary).unwrap();
     e
-}
-
-fn relative(s: &System) -> (Vec3, Vec3) {
-    (
-        s.boundaries.minimum_image(s.positions[1] - s.positions[0]),
-        s.velocities[1] - s.velocities[0],
-    )
 }
 
 #[test]

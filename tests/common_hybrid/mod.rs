@@ -43,6 +43,31 @@ pub fn system(boundaries: Boundaries, positions: Vec<Vec3>, velocities: Vec<Vec3
     }
 }
 
+/// Two spheres of the default material 0.2 R apart in a periodic cube of
+/// side 40 R, closing along x at relative speed `speed` [m/s] with impact
+/// parameter `offset` [m] (along y), both drifting along y at `sideways` ×
+/// speed; and the time [s] they need to close the gap.
+pub fn pair_in_box(speed: f64, offset: f64, sideways: f64) -> (System, f64) {
+    let r = constants().radius;
+    let l = 40.0 * r;
+    let gap = 0.2 * r;
+    let p1 = Vec3::new(0.3 * l, 0.5 * l, 0.5 * l);
+    let p2 = p1 + Vec3::new((4.0 * r * r - offset * offset).sqrt() + gap, offset, 0.0);
+    let velocities = vec![
+        Vec3::new(0.5 * speed, sideways * speed, 0.0),
+        Vec3::new(-0.5 * speed, sideways * speed, 0.0),
+    ];
+    (system(periodic(l), vec![p1, p2], velocities), gap / speed)
+}
+
+/// Relative position (minimum image) and velocity of particle 1 from 0.
+pub fn relative(s: &System) -> (Vec3, Vec3) {
+    (
+        s.boundaries.minimum_image(s.positions[1] - s.positions[0]),
+        s.velocities[1] - s.velocities[0],
+    )
+}
+
 /// A hybrid engine with `substeps` sub-steps per contact.
 pub fn hybrid(system: System, substeps: u32) -> EventEngine {
     EventEngine::new(system, ContactModel::Hybrid { substeps }).expect("engine")
