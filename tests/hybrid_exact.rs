@@ -6,7 +6,7 @@
 
 mod common_hybrid;
 
-use common_hybrid::{pair_in_box, relative};
+use common_hybrid::{pair_in_box, relative, run_gas_checked};
 use softgran::Vec3;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
@@ -404,37 +404,16 @@ fn exact_windows_beside_clusters_keep_the_gas_consistent() {
     let scene = Scene::from_toml_str(text, "beside.toml", &[]).unwrap();
     let d = Derived::new(&scene);
     let start = softgran::init::initial_state(&scene, &d, "beside.toml").unwrap();
-    let mass = start.constants.mass;
-    let energy = |e: &EventEngine| e.snapshot().kinetic_energy() + e.elastic_energy();
-    let mut drifts = Vec::new();
-    for substeps in [50, 400] {
-        let mut e = engine(start.clone(), substeps, true);
-        let (p0, e0) = (e.snapshot().momentum(), energy(&e));
-        for k in 1..=40 {
-            e.run_until(0.1 * k as f64 * d.mean_free_time).unwrap();
-            let s = e.snapshot();
-            let scale = mass * (3.0 * d.temperature).sqrt() * 500.0;
-            assert!((s.momentum() - p0).norm() < 1e-12 * scale, "momentum");
-            let (engine_side, geometric) = (e.elastic_energy(), s.overlap_energy());
-            assert!(
-                (geometric - engine_side).abs() <= 1e-9 * geometric.max(engine_side) + 1e-30,
-                "n_sub {substeps}, piece {k}: overlaps hold {geometric:e} J, open contacts {engine_side:e} J"
-            );
-        }
-        let stats = e.statistics().clone();
-        eprintln!(
-            "n_sub {substeps}: {} touches, {} exact, {} beside a cluster, {} quiet clusters",
-            stats.pair_touches,
-            stats.exact_contacts,
-            stats.exact_beside_cluster,
-            stats.quiet_clusters
-        );
+    let runs = run_gas_checked(&start, d.mean_free_time, d.temperature, |s, n| {
+        engine(s, n, true)
+    });
+    for (stats, _) in &runs {
         assert!(
             stats.exact_beside_cluster as f64 > 0.05 * stats.exact_contacts as f64,
             "the path under test must be taken: {stats:?}"
         );
-        drifts.push((energy(&e) - e0).abs() / e0);
     }
+    let drifts: Vec<f64> = runs.iter().map(|x| x.1).collect();
     assert!(
         drifts[1] < 0.2 * drifts[0] + 1e-12,
         "energy error {:e} at n_sub 50, {:e} at 400",

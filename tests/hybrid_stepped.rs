@@ -8,7 +8,7 @@
 
 mod common_hybrid;
 
-use common_hybrid::{pair_in_box, relative};
+use common_hybrid::{pair_in_box, relative, run_gas_checked};
 use softgran::Vec3;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
@@ -187,32 +187,10 @@ fn gas_scene(n: usize, nu: f64, t_star: f64, seed: u64) -> (System, Derived) {
 #[test]
 fn stepped_gases_keep_every_overlap_in_an_open_contact() {
     let (start, d) = gas_scene(500, 0.3, 1e-6, 11);
-    let mass = start.constants.mass;
-    let energy = |e: &EventEngine| e.snapshot().kinetic_energy() + e.elastic_energy();
-    let mut drifts = Vec::new();
-    for substeps in [50, 400] {
-        let mut e = engine(start.clone(), substeps, Binary::Stepped);
-        let (p0, e0) = (e.snapshot().momentum(), energy(&e));
-        for k in 1..=40 {
-            e.run_until(0.1 * k as f64 * d.mean_free_time).unwrap();
-            let s = e.snapshot();
-            let scale = mass * (3.0 * d.temperature).sqrt() * 500.0;
-            assert!((s.momentum() - p0).norm() < 1e-12 * scale, "momentum");
-            let (engine_side, geometric) = (e.elastic_energy(), s.overlap_energy());
-            assert!(
-                (geometric - engine_side).abs() <= 1e-9 * geometric.max(engine_side) + 1e-30,
-                "n_sub {substeps}, piece {k}: overlaps hold {geometric:e} J, open contacts {engine_side:e} J"
-            );
-        }
-        let stats = e.statistics().clone();
-        eprintln!(
-            "n_sub {substeps}: {} touches, {} stepped windows, {} beside a cluster, {} demoted, {} sub-steps",
-            stats.pair_touches,
-            stats.exact_contacts,
-            stats.exact_beside_cluster,
-            stats.exact_demoted,
-            stats.substeps
-        );
+    let runs = run_gas_checked(&start, d.mean_free_time, d.temperature, |s, n| {
+        engine(s, n, Binary::Stepped)
+    });
+    for (stats, _) in &runs {
         assert!(
             stats.exact_contacts as f64 > 0.5 * stats.pair_touches as f64,
             "most touches are isolated: {stats:?}"
@@ -221,8 +199,8 @@ fn stepped_gases_keep_every_overlap_in_an_open_contact() {
             stats.exact_beside_cluster > 0 && stats.exact_demoted > 0,
             "the paths under test must be taken: {stats:?}"
         );
-        drifts.push((energy(&e) - e0).abs() / e0);
     }
+    let drifts: Vec<f64> = runs.iter().map(|x| x.1).collect();
     assert!(
         drifts[1] < 0.2 * drifts[0] + 1e-12,
         "energy error {:e} at n_sub 50, {:e} at 400",

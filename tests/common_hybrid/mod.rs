@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use softgran::Vec3;
-use softgran::engine::{ContactModel, ContactRecord, EventEngine};
+use softgran::engine::{ContactModel, ContactRecord, EventEngine, EventStatistics};
 use softgran::material::{Material, MaterialConstants};
 use softgran::system::{Boundaries, PistonWall, System};
 
@@ -66,6 +66,51 @@ pub fn relative(s: &System) -> (Vec3, Vec3) {
         s.boundaries.minimum_image(s.positions[1] - s.positions[0]),
         s.velocities[1] - s.velocities[0],
     )
+}
+
+/// Runs `start` as `make(system, n_sub)` builds it, at n_sub = 50 and 400,
+/// for 4 mean free times `t_f` [s] in 40 pieces, checking after each piece
+/// that momentum holds to 1e-12 of N m √(3T) (`temperature` [m²/s²]) and
+/// that the overlaps in the box hold exactly the open contacts' elastic
+/// energy (1e-9): a missed touch would leave two free spheres overlapping.
+/// Returns, per n_sub, the run's statistics and its relative energy error,
+/// after printing the first.
+pub fn run_gas_checked(
+    start: &System,
+    t_f: f64,
+    temperature: f64,
+    make: impl Fn(System, u32) -> EventEngine,
+) -> Vec<(EventStatistics, f64)> {
+    let n = start.positions.len() as f64;
+    let scale = start.constants.mass * (3.0 * temperature).sqrt() * n;
+    let mut out = Vec::new();
+    for substeps in [50, 400] {
+        let mut e = make(start.clone(), substeps);
+        let (p0, e0) = (e.snapshot().momentum(), total_energy(&e));
+        for k in 1..=40 {
+            e.run_until(0.1 * k as f64 * t_f).expect("run");
+            let s = e.snapshot();
+            assert!((s.momentum() - p0).norm() < 1e-12 * scale, "momentum");
+            let (engine_side, geometric) = (e.elastic_energy(), s.overlap_energy());
+            assert!(
+                (geometric - engine_side).abs() <= 1e-9 * geometric.max(engine_side) + 1e-30,
+                "n_sub {substeps}, piece {k}: overlaps hold {geometric:e} J, open contacts {engine_side:e} J"
+            );
+        }
+        let stats = e.statistics().clone();
+        eprintln!(
+            "n_sub {substeps}: {} touches, {} windows, {} beside a cluster, {} demoted, {} sub-steps, {} quiet clusters",
+            stats.pair_touches,
+            stats.exact_contacts,
+            stats.exact_beside_cluster,
+            stats.exact_demoted,
+            stats.substeps,
+            stats.quiet_clusters
+        );
+        let drift = (total_energy(&e) - e0).abs() / e0;
+        out.push((stats, drift));
+    }
+    out
 }
 
 /// A hybrid engine with `substeps` sub-steps per contact.
