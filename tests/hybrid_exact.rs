@@ -6,7 +6,9 @@
 
 mod common_hybrid;
 
-use common_hybrid::{pair_in_box, relative, run_gas_checked};
+use common_hybrid::{
+    assert_blocks_agree, pair_in_box, pair_with_bystander, relative, run_gas_checked,
+};
 use softgran::Vec3;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
@@ -162,13 +164,6 @@ fn gas(
     (out, e, t_f)
 }
 
-fn mean_and_error(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
 /// Relative energy drift of a 500-particle gas run with exact pairs over
 /// 8 t_f in 40 pieces (momentum checked at every piece end), and its
 /// statistics.
@@ -239,22 +234,7 @@ fn exact_and_resolved_pairs_agree_on_pressure_and_contact_rate() {
         stats.exact_contacts as f64 > 0.5 * stats.pair_touches as f64,
         "{stats:?}"
     );
-    for (name, pick) in [("virial", 0usize), ("contact rate", 1)] {
-        let xa: Vec<f64> = a
-            .iter()
-            .map(|x| if pick == 0 { x.0 } else { x.1 })
-            .collect();
-        let xb: Vec<f64> = b
-            .iter()
-            .map(|x| if pick == 0 { x.0 } else { x.1 })
-            .collect();
-        let ((ma, ea), (mb, eb)) = (mean_and_error(&xa), mean_and_error(&xb));
-        let k = (ma - mb).abs() / (ea * ea + eb * eb).sqrt();
-        assert!(
-            k < 3.5,
-            "{name}: exact {ma:e} ± {ea:e}, resolved {mb:e} ± {eb:e} ({k:.2} sigma)"
-        );
-    }
+    assert_blocks_agree(&a, &b, ["exact", "resolved"]);
 }
 
 #[test]
@@ -268,23 +248,10 @@ fn exact_is_refused_outside_the_hybrid() {
     );
 }
 
-/// A head-on pair along x touching at t ≈ 0.2 R / speed, and a third
-/// sphere at rest beside member 0 at `angle` [rad] from +x, `gap` peak
-/// overlaps beyond contact with member 0's position at the touch.
+/// The scene of `pair_with_bystander` with exact pairs at n_sub = 50.
 fn with_bystander(angle: f64, gap: f64) -> (EventEngine, f64) {
-    let (mut system, touch) = pair(1.0, 0.0);
-    system.velocities = vec![Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)];
-    let constants = system.constants;
-    let sigma = 2.0 * constants.radius;
-    let peak = constants.pair.peak_overlap(1.0);
-    let at_touch = system.positions[0] + Vec3::new(0.5 * touch, 0.0, 0.0);
-    let offset = Vec3::new(angle.cos(), angle.sin(), 0.0) * (sigma + gap * peak);
-    system.positions.push(at_touch + offset);
-    system.velocities.push(Vec3::zeros());
-    (
-        engine(system, 50, true),
-        touch + 3.0 * constants.pair.duration(1.0),
-    )
+    let (system, t_end) = pair_with_bystander(angle, gap);
+    (engine(system, 50, true), t_end)
 }
 
 #[test]

@@ -8,7 +8,9 @@
 
 mod common_hybrid;
 
-use common_hybrid::{pair_in_box, relative, run_gas_checked};
+use common_hybrid::{
+    assert_blocks_agree, pair_in_box, pair_with_bystander, relative, run_gas_checked,
+};
 use softgran::Vec3;
 use softgran::derived::Derived;
 use softgran::engine::{ContactModel, EventEngine};
@@ -227,13 +229,6 @@ fn blocks(nu: f64, t_star: f64, binary: Binary, seed: u64, blocks: usize) -> Vec
     out
 }
 
-fn mean_and_error(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
 /// The gas with stepped and with resolved pairs, from independent starts
 /// (seeds 5 and 6, so the two means are independent): the statistics agree
 /// within 3.5 combined standard errors (block averages over 10 t_f).
@@ -242,17 +237,7 @@ fn stepped_and_resolved_pairs_agree_on_pressure_and_contact_rate() {
     let (nu, t_star) = (0.2, 1e-6);
     let a = blocks(nu, t_star, Binary::Stepped, 5, 10);
     let b = blocks(nu, t_star, Binary::Resolved, 6, 10);
-    for (name, pick) in [("virial", 0usize), ("contact rate", 1)] {
-        let value = |x: &(f64, f64)| if pick == 0 { x.0 } else { x.1 };
-        let xa: Vec<f64> = a.iter().map(value).collect();
-        let xb: Vec<f64> = b.iter().map(value).collect();
-        let ((ma, ea), (mb, eb)) = (mean_and_error(&xa), mean_and_error(&xb));
-        let k = (ma - mb).abs() / (ea * ea + eb * eb).sqrt();
-        assert!(
-            k < 3.5,
-            "{name}: stepped {ma:e} ± {ea:e}, resolved {mb:e} ± {eb:e} ({k:.2} sigma)"
-        );
-    }
+    assert_blocks_agree(&a, &b, ["stepped", "resolved"]);
 }
 
 #[test]
@@ -268,24 +253,10 @@ fn stepped_is_refused_outside_the_hybrid() {
     );
 }
 
-/// A head-on pair along x touching at t ≈ 0.2 R / speed, and a third
-/// sphere at rest beside member 0 at `angle` [rad] from +x, `gap` peak
-/// overlaps beyond contact with member 0's position at the touch (the
-/// scene of `hybrid_exact.rs`, with stepped pairs).
+/// The scene of `pair_with_bystander` with stepped pairs.
 fn with_bystander(angle: f64, gap: f64, substeps: u32) -> (EventEngine, f64) {
-    let (mut system, touch) = pair(1.0, 0.0);
-    system.velocities = vec![Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)];
-    let constants = system.constants;
-    let sigma = 2.0 * constants.radius;
-    let peak = constants.pair.peak_overlap(1.0);
-    let at_touch = system.positions[0] + Vec3::new(0.5 * touch, 0.0, 0.0);
-    let offset = Vec3::new(angle.cos(), angle.sin(), 0.0) * (sigma + gap * peak);
-    system.positions.push(at_touch + offset);
-    system.velocities.push(Vec3::zeros());
-    (
-        engine(system, substeps, Binary::Stepped),
-        touch + 3.0 * constants.pair.duration(1.0),
-    )
+    let (system, t_end) = pair_with_bystander(angle, gap);
+    (engine(system, substeps, Binary::Stepped), t_end)
 }
 
 /// The certificate sees the stepped path: a bystander 0.3 δ_m off beside

@@ -113,6 +113,48 @@ pub fn run_gas_checked(
     out
 }
 
+/// A head-on pair of [`pair_in_box`] (unit relative speed along x) and a
+/// third sphere at rest beside member 0 at `angle` [rad] from +x, `gap` peak
+/// overlaps beyond contact with member 0's position at the touch; and a time
+/// [s] well after the contact.
+pub fn pair_with_bystander(angle: f64, gap: f64) -> (System, f64) {
+    let (mut system, touch) = pair_in_box(1.0, 0.0, 0.0);
+    let constants = system.constants;
+    let sigma = 2.0 * constants.radius;
+    let peak = constants.pair.peak_overlap(1.0);
+    let at_touch = system.positions[0] + Vec3::new(0.5 * touch, 0.0, 0.0);
+    let offset = Vec3::new(angle.cos(), angle.sin(), 0.0) * (sigma + gap * peak);
+    system.positions.push(at_touch + offset);
+    system.velocities.push(Vec3::zeros());
+    (system, touch + 3.0 * constants.pair.duration(1.0))
+}
+
+/// Mean and its standard error of independent blocks `x`.
+pub fn mean_and_error(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Asserts that two runs' blocks of (virial rate [J], contact rate [1/s])
+/// agree within 3.5 combined standard errors, naming the runs `names`.
+pub fn assert_blocks_agree(a: &[(f64, f64)], b: &[(f64, f64)], names: [&str; 2]) {
+    for (name, pick) in [("virial", 0usize), ("contact rate", 1)] {
+        let value = |x: &(f64, f64)| if pick == 0 { x.0 } else { x.1 };
+        let xa: Vec<f64> = a.iter().map(value).collect();
+        let xb: Vec<f64> = b.iter().map(value).collect();
+        let ((ma, ea), (mb, eb)) = (mean_and_error(&xa), mean_and_error(&xb));
+        let k = (ma - mb).abs() / (ea * ea + eb * eb).sqrt();
+        assert!(
+            k < 3.5,
+            "{name}: {} {ma:e} ± {ea:e}, {} {mb:e} ± {eb:e} ({k:.2} sigma)",
+            names[0],
+            names[1]
+        );
+    }
+}
+
 /// A hybrid engine with `substeps` sub-steps per contact.
 pub fn hybrid(system: System, substeps: u32) -> EventEngine {
     EventEngine::new(system, ContactModel::Hybrid { substeps }).expect("engine")
