@@ -343,12 +343,11 @@ fn run_hybrid(n: usize, nu: f64, t_star: f64, warm: f64, span: f64, modes: &[Str
         let d = engine.statistics().since(&s0);
         let per_particle_tf = wall / (n as f64 * span);
         let name = match model {
-            ContactModel::Hard => "hard",
-            ContactModel::Hybrid { .. } if binary == Binary::Stepped => {
-                "hybrid n_sub=50, binary stepped"
+            ContactModel::Hard => "hard".to_string(),
+            ContactModel::Hybrid { .. } if exact => {
+                format!("hybrid n_sub=50, binary {}", binary.name())
             }
-            ContactModel::Hybrid { .. } if exact => "hybrid n_sub=50, binary exact",
-            ContactModel::Hybrid { .. } => "hybrid n_sub=50",
+            ContactModel::Hybrid { .. } => "hybrid n_sub=50".to_string(),
         };
         if model == ContactModel::Hard {
             hard_cost = cpu;
